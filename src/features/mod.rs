@@ -1,0 +1,1 @@
+//! Motion to feature matrices: channel layouts, angle unwrapping, normalisation.

@@ -1,0 +1,1 @@
+//! Gaussian hidden Markov models on nalgebra: pure maths, no motion-capture types.

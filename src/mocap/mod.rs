@@ -1,0 +1,1 @@
+//! Acclaim motion capture: ASF skeletons, AMC motions, and forward kinematics.
