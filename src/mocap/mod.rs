@@ -1,1 +1,24 @@
 //! Acclaim motion capture: ASF skeletons, AMC motions, and forward kinematics.
+
+mod amc;
+mod amc_writer;
+mod asf;
+mod error;
+mod files;
+mod gzip;
+mod lines;
+mod motion;
+mod options;
+mod skeleton;
+
+pub use amc::{parse_amc, parse_amc_str};
+pub use amc_writer::{AmcWriter, write_amc};
+pub use asf::{parse_asf, parse_asf_str};
+pub use error::{ParseError, ParseErrorKind};
+pub use files::{MocapError, read_amc_file, read_asf_file};
+pub use gzip::maybe_decompress;
+pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
+pub use options::ReadOptions;
+pub use skeleton::{
+    AngleUnit, AxisOrder, Bone, CMU_METRES_PER_UNIT, Dof, Root, Segment, Skeleton, Units,
+};

@@ -1,0 +1,350 @@
+//! AMC reader: text to a [`Motion`] checked against its [`Skeleton`].
+
+use super::error::{ParseError, ParseErrorKind};
+use super::lines::{LineReader, parse_number, truncate_for_message};
+use super::motion::{Motion, MotionLayout, ReadWarning};
+use super::options::ReadOptions;
+use super::skeleton::{AngleUnit, Skeleton};
+use std::collections::HashMap;
+use std::io::BufRead;
+
+/// Parses an AMC motion for `skeleton` from any buffered reader.
+pub fn parse_amc<R: BufRead>(
+    reader: R,
+    skeleton: &Skeleton,
+    options: &ReadOptions,
+) -> Result<Motion, ParseError> {
+    AmcParser::new(skeleton, options).run(LineReader::new(reader, options))
+}
+
+/// Parses an AMC motion held in a string.
+pub fn parse_amc_str(text: &str, skeleton: &Skeleton) -> Result<Motion, ParseError> {
+    parse_amc(text.as_bytes(), skeleton, &ReadOptions::default())
+}
+
+/// The frame being read.
+struct OpenFrame {
+    number: u64,
+    line: usize,
+    filled: usize,
+}
+
+struct AmcParser<'a> {
+    skeleton: &'a Skeleton,
+    options: &'a ReadOptions,
+    layout: MotionLayout,
+    by_name: HashMap<&'a str, usize>,
+    seen_in_frame: Vec<bool>,
+    first_order: Vec<usize>,
+    values: Vec<f64>,
+    comments: Vec<String>,
+    fully_specified: bool,
+    angle_unit: Option<AngleUnit>,
+    first_frame: Option<u64>,
+    frame: Option<OpenFrame>,
+    frames_done: usize,
+    /// A short bone line seen in lenient mode: fatal unless the input ends right after it.
+    short_line: Option<ParseError>,
+    warnings: Vec<ReadWarning>,
+}
+
+impl<'a> AmcParser<'a> {
+    fn new(skeleton: &'a Skeleton, options: &'a ReadOptions) -> Self {
+        let layout = MotionLayout::for_skeleton(skeleton);
+        let by_name = layout
+            .segments
+            .iter()
+            .enumerate()
+            .map(|(index, segment)| (skeleton.segment_name(segment.segment), index))
+            .collect();
+        let segments = layout.segments.len();
+        AmcParser {
+            skeleton,
+            options,
+            layout,
+            by_name,
+            seen_in_frame: vec![false; segments],
+            first_order: Vec::with_capacity(segments),
+            values: Vec::new(),
+            comments: Vec::new(),
+            fully_specified: false,
+            angle_unit: None,
+            first_frame: None,
+            frame: None,
+            frames_done: 0,
+            short_line: None,
+            warnings: Vec::new(),
+        }
+    }
+
+    fn run<R: BufRead>(mut self, mut lines: LineReader<R>) -> Result<Motion, ParseError> {
+        while let Some((number, line)) = lines.next_text_line()? {
+            if let Some(error) = self.short_line.take() {
+                return Err(error);
+            }
+            let trimmed = line.trim_ascii_start();
+            if trimmed.is_empty() {
+                continue;
+            }
+            if let Some(comment) = trimmed.strip_prefix('#') {
+                if self.first_frame.is_none() {
+                    self.comments.push(comment.trim_end().to_string());
+                }
+                continue;
+            }
+            let column = line.len() - trimmed.len() + 1;
+            if trimmed.starts_with(':') {
+                self.header(trimmed.trim_end(), number, column)?;
+                continue;
+            }
+            if trimmed.as_bytes()[0].is_ascii_digit() {
+                self.frame_line(trimmed.trim_end(), number, column)?;
+                continue;
+            }
+            self.bone_line(line, number)?;
+        }
+        self.finish(lines.line_number())
+    }
+
+    fn header(&mut self, keyword: &str, line: usize, column: usize) -> Result<(), ParseError> {
+        let error = |kind| ParseError::at_line(line, kind).with_column(column);
+        if self.first_frame.is_some() {
+            return Err(error(ParseErrorKind::Unexpected {
+                expected: "a frame number or a bone line".into(),
+                found: truncate_for_message(keyword),
+            }));
+        }
+        let upper = keyword.to_ascii_uppercase();
+        match upper.as_str() {
+            ":FULLY-SPECIFIED" => {
+                if self.fully_specified {
+                    return Err(error(ParseErrorKind::DuplicateKeyword { keyword: upper }));
+                }
+                self.fully_specified = true;
+            }
+            ":DEGREES" | ":RADIANS" => {
+                if self.angle_unit.is_some() {
+                    return Err(error(ParseErrorKind::DuplicateKeyword { keyword: upper }));
+                }
+                self.angle_unit = Some(if upper == ":DEGREES" {
+                    AngleUnit::Degrees
+                } else {
+                    AngleUnit::Radians
+                });
+            }
+            _ => {
+                return Err(error(ParseErrorKind::UnknownKeyword {
+                    keyword: truncate_for_message(keyword),
+                }));
+            }
+        }
+        Ok(())
+    }
+
+    fn frame_line(&mut self, text: &str, line: usize, column: usize) -> Result<(), ParseError> {
+        let error = |kind| ParseError::at_line(line, kind).with_column(column);
+        let number: u64 = text.parse().map_err(|_| {
+            error(ParseErrorKind::Unexpected {
+                expected: "a frame number alone on its line".into(),
+                found: truncate_for_message(text),
+            })
+        })?;
+        if let Some(open) = self.frame.take() {
+            self.close_frame(&open)?;
+            let expected = open.number + 1;
+            if number != expected {
+                return Err(error(ParseErrorKind::FrameNotContiguous {
+                    previous: open.number,
+                    expected,
+                    found: number,
+                }));
+            }
+        } else if self.first_frame.is_none() {
+            self.first_frame = Some(number);
+        }
+        if self.frames_done >= self.options.max_frames {
+            return Err(error(ParseErrorKind::TooManyFrames {
+                limit: self.options.max_frames,
+            }));
+        }
+        let width = self.layout.width();
+        self.values.resize(self.values.len() + width, f64::NAN);
+        self.seen_in_frame.fill(false);
+        self.frame = Some(OpenFrame {
+            number,
+            line,
+            filled: 0,
+        });
+        Ok(())
+    }
+
+    fn bone_line(&mut self, line: &str, number: usize) -> Result<(), ParseError> {
+        let base = line.as_ptr() as usize;
+        let column_of = |token: &str| token.as_ptr() as usize - base + 1;
+        let mut tokens = line.split_ascii_whitespace();
+        let name = tokens.next().unwrap_or_default();
+        let at =
+            |kind, token: &str| ParseError::at_line(number, kind).with_column(column_of(token));
+        let Some(open) = self.frame.as_ref() else {
+            return Err(at(
+                ParseErrorKind::Unexpected {
+                    expected: "a frame number before the first bone line".into(),
+                    found: truncate_for_message(name),
+                },
+                name,
+            ));
+        };
+        let frame_number = open.number;
+        let position = open.filled;
+        let segment = self.find_segment(name, position).ok_or_else(|| {
+            let kind = match self.skeleton.bone_index(name) {
+                Some(_) => ParseErrorKind::BoneWithoutDofs {
+                    bone: name.to_string(),
+                    frame: frame_number,
+                },
+                None => ParseErrorKind::UnknownBone {
+                    name: truncate_for_message(name),
+                },
+            };
+            at(kind, name)
+        })?;
+        if std::mem::replace(&mut self.seen_in_frame[segment], true) {
+            return Err(at(
+                ParseErrorKind::BoneRepeated {
+                    bone: name.to_string(),
+                    frame: frame_number,
+                },
+                name,
+            ));
+        }
+        let channels = &self.layout.segments[segment];
+        let expected = channels.dofs.len();
+        let row_start = self.values.len() - self.layout.width() + channels.offset;
+        let mut found = 0;
+        for token in tokens {
+            if found == expected {
+                return Err(at(
+                    wrong_count(name, expected, found + 1 + line_rest(line, token)),
+                    token,
+                ));
+            }
+            let value = parse_number(token, || {
+                format!("`{}` {}", name, channels.dofs[found].as_str())
+            })
+            .map_err(|kind| at(kind, token))?;
+            self.values[row_start + found] = value;
+            found += 1;
+        }
+        if found != expected {
+            let error = ParseError::at_line(number, wrong_count(name, expected, found))
+                .with_column(column_of(name));
+            if self.options.drop_incomplete_last_frame {
+                self.short_line = Some(error);
+            } else {
+                return Err(error);
+            }
+        }
+        if self.frames_done == 0 {
+            self.first_order.push(segment);
+        }
+        if let Some(open) = self.frame.as_mut() {
+            open.filled += 1;
+        }
+        Ok(())
+    }
+
+    /// Looks the bone up, trying first the one that stood at this place in the first frame.
+    fn find_segment(&self, name: &str, position: usize) -> Option<usize> {
+        if let Some(&guess) = self.first_order.get(position)
+            && self.layout.segments[guess].name == name
+        {
+            return Some(guess);
+        }
+        self.by_name.get(name).copied()
+    }
+
+    fn close_frame(&mut self, open: &OpenFrame) -> Result<(), ParseError> {
+        if open.filled == self.layout.segments.len() {
+            self.frames_done += 1;
+            return Ok(());
+        }
+        Err(ParseError::at_line(
+            open.line,
+            ParseErrorKind::IncompleteFrame {
+                frame: open.number,
+                missing: self.missing_bones(),
+            },
+        ))
+    }
+
+    fn missing_bones(&self) -> String {
+        let names: Vec<String> = self
+            .layout
+            .segments
+            .iter()
+            .zip(&self.seen_in_frame)
+            .filter(|(_, seen)| !**seen)
+            .map(|(segment, _)| format!("`{}`", segment.name))
+            .collect();
+        names.join(", ")
+    }
+
+    fn finish(mut self, last_line: usize) -> Result<Motion, ParseError> {
+        let short_line = self.short_line.take();
+        if let Some(open) = self.frame.take() {
+            let complete = short_line.is_none() && open.filled == self.layout.segments.len();
+            if complete {
+                self.frames_done += 1;
+            } else if self.options.drop_incomplete_last_frame {
+                let width = self.layout.width();
+                self.values.truncate(self.values.len() - width);
+                let what = short_line.map_or_else(
+                    || format!("missing {}", self.missing_bones()),
+                    |error| error.kind.to_string(),
+                );
+                self.warnings.push(ReadWarning {
+                    line: open.line,
+                    message: format!("dropped incomplete last frame {} ({what})", open.number),
+                });
+            } else {
+                self.close_frame(&open)?;
+            }
+        }
+        if self.frames_done == 0 {
+            return Err(ParseError::at_line(
+                last_line.max(1),
+                ParseErrorKind::NoFrames,
+            ));
+        }
+        let angle_unit = self.angle_unit.unwrap_or(self.skeleton.units.angle);
+        let mut layout = self.layout;
+        if self.first_order.len() == layout.segments.len() {
+            layout.line_order = self.first_order;
+        }
+        let mut motion = Motion::from_values(
+            layout,
+            angle_unit,
+            self.first_frame.unwrap_or(1),
+            self.values,
+        )
+        .ok_or_else(|| ParseError::at_line(last_line.max(1), ParseErrorKind::NoFrames))?;
+        motion.comments = self.comments;
+        motion.fully_specified = self.fully_specified;
+        motion.warnings = self.warnings;
+        Ok(motion)
+    }
+}
+
+fn wrong_count(bone: &str, expected: usize, found: usize) -> ParseErrorKind {
+    ParseErrorKind::WrongCount {
+        what: format!("bone `{bone}`"),
+        expected,
+        found,
+    }
+}
+
+/// How many tokens follow `token` on `line`.
+fn line_rest(line: &str, token: &str) -> usize {
+    let start = token.as_ptr() as usize - line.as_ptr() as usize + token.len();
+    line[start..].split_ascii_whitespace().count()
+}

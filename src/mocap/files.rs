@@ -1,0 +1,54 @@
+//! Reading ASF and AMC files from disk, plain or gzip-compressed.
+
+use super::amc::parse_amc;
+use super::asf::parse_asf;
+use super::error::ParseError;
+use super::gzip::maybe_decompress;
+use super::motion::Motion;
+use super::options::ReadOptions;
+use super::skeleton::Skeleton;
+use std::fs::File;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+/// A file that could not be opened, or whose content is invalid.
+#[derive(Debug, thiserror::Error)]
+pub enum MocapError {
+    /// The file could not be opened or read.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The content is invalid; the error names the file and line.
+    #[error(transparent)]
+    Parse(#[from] ParseError),
+}
+
+fn open(path: &Path) -> Result<Box<dyn std::io::BufRead>, MocapError> {
+    let io = |source| MocapError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = File::open(path).map_err(io)?;
+    maybe_decompress(BufReader::with_capacity(256 * 1024, file)).map_err(io)
+}
+
+fn file_name(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Reads an ASF skeleton file (gzip or plain).
+pub fn read_asf_file(path: &Path, options: &ReadOptions) -> Result<Skeleton, MocapError> {
+    parse_asf(open(path)?, options).map_err(|e| MocapError::Parse(e.in_source(file_name(path))))
+}
+
+/// Reads an AMC motion file (gzip or plain) against its skeleton.
+pub fn read_amc_file(
+    path: &Path,
+    skeleton: &Skeleton,
+    options: &ReadOptions,
+) -> Result<Motion, MocapError> {
+    parse_amc(open(path)?, skeleton, options)
+        .map_err(|e| MocapError::Parse(e.in_source(file_name(path))))
+}

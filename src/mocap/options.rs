@@ -1,0 +1,54 @@
+//! Resource limits and leniency of the mocap readers.
+
+/// How much a reader accepts before it refuses an input, and how strict it is.
+///
+/// The defaults take any real capture (a CMU trial is a few MB and a few thousand frames)
+/// while bounding memory and time on hostile input.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Largest input in bytes, after decompression. Default 256 MiB.
+    pub max_input_bytes: u64,
+    /// Longest line in bytes. Default 64 KiB.
+    pub max_line_bytes: usize,
+    /// Most frames in one motion. Default 1,000,000 (over 2 hours at 120 Hz).
+    pub max_frames: usize,
+    /// Drop a last frame that stops in the middle, with a warning, instead of failing. Default false.
+    pub drop_incomplete_last_frame: bool,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            max_input_bytes: 256 * 1024 * 1024,
+            max_line_bytes: 64 * 1024,
+            max_frames: 1_000_000,
+            drop_incomplete_last_frame: false,
+        }
+    }
+}
+
+impl ReadOptions {
+    /// Sets [`ReadOptions::max_input_bytes`].
+    pub fn max_input_bytes(mut self, bytes: u64) -> Self {
+        self.max_input_bytes = bytes;
+        self
+    }
+
+    /// Sets [`ReadOptions::max_line_bytes`].
+    pub fn max_line_bytes(mut self, bytes: usize) -> Self {
+        self.max_line_bytes = bytes;
+        self
+    }
+
+    /// Sets [`ReadOptions::max_frames`].
+    pub fn max_frames(mut self, frames: usize) -> Self {
+        self.max_frames = frames;
+        self
+    }
+
+    /// Sets [`ReadOptions::drop_incomplete_last_frame`].
+    pub fn drop_incomplete_last_frame(mut self, lenient: bool) -> Self {
+        self.drop_incomplete_last_frame = lenient;
+        self
+    }
+}

@@ -1,0 +1,76 @@
+//! Shared helpers for integration tests: the shipped CMU trials and their index.
+#![allow(dead_code)]
+
+use gaitkeeper::mocap::{Motion, ReadOptions, Skeleton, read_amc_file, read_asf_file};
+use std::path::PathBuf;
+
+/// One row of `data/cmu/index.tsv`.
+pub struct Trial {
+    pub subject: String,
+    pub trial: String,
+    pub frames: usize,
+    pub first_frame: u64,
+    pub last_frame: u64,
+}
+
+impl Trial {
+    pub fn amc_path(&self) -> PathBuf {
+        data_dir().join(format!(
+            "subjects/{0}/{0}_{1}.amc.gz",
+            self.subject, self.trial
+        ))
+    }
+
+    pub fn asf_path(&self) -> PathBuf {
+        asf_path(&self.subject)
+    }
+
+    pub fn name(&self) -> String {
+        format!("{}_{}", self.subject, self.trial)
+    }
+}
+
+pub fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/cmu")
+}
+
+pub fn asf_path(subject: &str) -> PathBuf {
+    data_dir().join(format!("subjects/{subject}/{subject}.asf"))
+}
+
+pub fn amc_path(subject: &str, trial: &str) -> PathBuf {
+    data_dir().join(format!("subjects/{subject}/{subject}_{trial}.amc.gz"))
+}
+
+pub fn trials() -> Vec<Trial> {
+    let text = std::fs::read_to_string(data_dir().join("index.tsv")).expect("index.tsv");
+    text.lines()
+        .skip(1)
+        .filter(|line| !line.trim().is_empty())
+        .map(|line| {
+            let cols: Vec<&str> = line.split('\t').collect();
+            Trial {
+                subject: cols[0].to_string(),
+                trial: cols[1].to_string(),
+                frames: cols[3].parse().expect("frames"),
+                first_frame: cols[5].parse().expect("first_frame"),
+                last_frame: cols[6].parse().expect("last_frame"),
+            }
+        })
+        .collect()
+}
+
+pub fn skeleton(subject: &str) -> Skeleton {
+    read_asf_file(&asf_path(subject), &ReadOptions::default()).expect("skeleton")
+}
+
+pub fn motion(subject: &str, trial: &str) -> (Skeleton, Motion) {
+    let skeleton = skeleton(subject);
+    let motion = read_amc_file(
+        &amc_path(subject, trial),
+        &skeleton,
+        &ReadOptions::default(),
+    )
+    .expect("motion");
+    (skeleton, motion)
+}
