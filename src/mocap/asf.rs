@@ -17,8 +17,9 @@ pub fn parse_asf_str(text: &str) -> Result<Skeleton, ParseError> {
     parse_asf(text.as_bytes(), &ReadOptions::default())
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Section {
+    #[default]
     None,
     Units,
     Documentation,
@@ -69,12 +70,6 @@ struct AsfParser {
     hierarchy_closed: bool,
     hierarchy_line: usize,
     parent_of: HashMap<usize, (Option<usize>, usize)>,
-}
-
-impl Default for Section {
-    fn default() -> Self {
-        Section::None
-    }
 }
 
 impl AsfParser {

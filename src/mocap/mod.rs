@@ -6,9 +6,11 @@ mod asf;
 mod error;
 mod files;
 mod gzip;
+mod kinematics;
 mod lines;
 mod motion;
 mod options;
+mod rotation;
 mod skeleton;
 
 pub use amc::{parse_amc, parse_amc_str};
@@ -17,8 +19,10 @@ pub use asf::{parse_asf, parse_asf_str};
 pub use error::{ParseError, ParseErrorKind};
 pub use files::{MocapError, read_amc_file, read_asf_file};
 pub use gzip::maybe_decompress;
+pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
 pub use options::ReadOptions;
+pub use rotation::{axis_rotation, euler_rotation};
 pub use skeleton::{
     AngleUnit, AxisOrder, Bone, CMU_METRES_PER_UNIT, Dof, Root, Segment, Skeleton, Units,
 };

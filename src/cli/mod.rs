@@ -1,0 +1,36 @@
+//! Command-line parsing and dispatch; each subcommand lives in its own file.
+
+mod input;
+mod inspect;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Recognise people by the way they walk, and generate new walks in their style.
+#[derive(Debug, Parser)]
+#[command(name = "gaitkeeper", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Summarise an AMC motion read against its ASF skeleton.
+    Inspect(inspect::InspectArgs),
+}
+
+/// Parses the command line, runs the command, and maps failure to exit code 1.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inspect(args) => inspect::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,43 @@
+//! Errors of feature extraction and transforms.
+
+use super::layout::Channel;
+
+/// Why a motion could not be turned into features.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeatureError {
+    /// The motion lacks channels the layout needs, or the layouts differ.
+    #[error("feature layout mismatch: {}", describe(missing, extra))]
+    LayoutMismatch {
+        /// Channels expected but absent.
+        missing: Vec<Channel>,
+        /// Channels present but not expected.
+        extra: Vec<Channel>,
+    },
+    /// A matrix has the wrong number of columns.
+    #[error("expected {expected} feature columns, found {found}")]
+    WrongDimensions { expected: usize, found: usize },
+    /// Nothing to fit a transform on.
+    #[error("no frames to fit on")]
+    NoFrames,
+    /// A parameter out of range.
+    #[error("invalid parameter: {0}")]
+    InvalidParameter(String),
+}
+
+fn describe(missing: &[Channel], extra: &[Channel]) -> String {
+    let list = |channels: &[Channel]| {
+        let shown: Vec<String> = channels.iter().take(6).map(ToString::to_string).collect();
+        let more = channels.len().saturating_sub(6);
+        if more > 0 {
+            format!("{} and {more} more", shown.join(", "))
+        } else {
+            shown.join(", ")
+        }
+    };
+    match (missing.is_empty(), extra.is_empty()) {
+        (false, false) => format!("missing {}; unexpected {}", list(missing), list(extra)),
+        (false, true) => format!("missing {}", list(missing)),
+        (true, false) => format!("unexpected {}", list(extra)),
+        (true, true) => "channels are in a different order".to_string(),
+    }
+}
