@@ -4,6 +4,8 @@
 //! (Gaussian hidden Markov models, pure maths) know nothing of each other; [`features`] turns motion
 //! into feature matrices for the models.
 
+pub mod evaluation;
 pub mod features;
 pub mod hmm;
 pub mod mocap;
+pub mod recognition;
