@@ -1,1 +1,59 @@
 //! Gaussian hidden Markov models on nalgebra: pure maths, no motion-capture types.
+//!
+//! Observation matrices are T x d (one row per frame, like hmmlearn's `X`); internally frames are
+//! stored as columns (d x T). Entry points: [`fit`], [`GaussianHmm`] (score, decode, posteriors,
+//! sample) and [`score_many`].
+
+// Index loops over states and features read better than iterator chains in these kernels.
+#![allow(clippy::needless_range_loop)]
+
+mod covariance;
+mod data;
+mod emission;
+mod error;
+mod estimate;
+mod fit;
+mod forward_backward;
+mod inference;
+mod init;
+mod kmeans;
+pub mod logsumexp;
+mod model;
+mod mstep;
+mod options;
+mod report;
+mod repr;
+mod sample;
+mod stats;
+mod topology;
+mod viterbi;
+
+pub use covariance::{Covariance, CovarianceKind};
+pub use error::HmmError;
+pub use fit::{em_step, fit, fit_from};
+pub use inference::score_many;
+pub use model::GaussianHmm;
+pub use options::{FitOptions, InitMethod};
+pub use report::{
+    Decrease, Fallback, FallbackAction, FitReport, Objective, RestartReport, StopReason,
+};
+pub use sample::Sample;
+pub use topology::Topology;
+pub use viterbi::Viterbi;
+
+/// Oracles and kernels exposed for tests and benchmarks.
+pub mod kernels {
+    use nalgebra::{DMatrix, DVector};
+
+    /// Pure log-space forward algorithm over an S x T log-density matrix (frames as columns).
+    pub fn log_forward(
+        logb: &DMatrix<f64>,
+        startprob: &DVector<f64>,
+        transmat: &DMatrix<f64>,
+    ) -> f64 {
+        super::forward_backward::log_forward(logb, startprob, transmat)
+    }
+}
+
+#[cfg(test)]
+mod tests;
