@@ -8,4 +8,5 @@ pub mod evaluation;
 pub mod features;
 pub mod hmm;
 pub mod mocap;
+pub mod model;
 pub mod recognition;

@@ -1,7 +1,10 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
+mod features_csv;
 mod input;
 mod inspect;
+mod score;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -18,6 +21,10 @@ struct Cli {
 enum Command {
     /// Summarise an AMC motion read against its ASF skeleton.
     Inspect(inspect::InspectArgs),
+    /// Train one subject's gait model from walks (or a plain feature matrix).
+    Train(train::TrainArgs),
+    /// Log-likelihood of a walk under one or more models.
+    Score(score::ScoreArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -25,6 +32,8 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Score(args) => score::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

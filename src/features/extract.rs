@@ -18,7 +18,7 @@ pub fn extract_features(
             .segment_index(&channel.bone)
             .and_then(|index| {
                 let segment = &motion.layout.segments[index];
-                let position = segment.dofs.iter().position(|&d| d == channel.dof)?;
+                let position = segment.dofs.iter().position(|&d| Some(d) == channel.dof)?;
                 Some(segment.offset + position)
             });
         match found {

@@ -4,18 +4,21 @@ use crate::mocap::{Segment, Skeleton};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// One feature column: a rotation dof of a named bone.
+/// One feature column: a rotation dof of a named bone, or a plain named data column.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Channel {
-    /// Bone name, as in the ASF.
+    /// Bone name, as in the ASF (or the column's name for plain feature matrices).
     pub bone: String,
-    /// Dof token (`rx`, `ry`, `rz`).
-    pub dof: crate::mocap::Dof,
+    /// Dof token (`rx`, `ry`, `rz`); `None` for a plain data column.
+    pub dof: Option<crate::mocap::Dof>,
 }
 
 impl fmt::Display for Channel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}.{}", self.bone, self.dof)
+        match self.dof {
+            Some(dof) => write!(f, "{}.{}", self.bone, dof),
+            None => f.write_str(&self.bone),
+        }
     }
 }
 
@@ -43,11 +46,23 @@ impl FeatureLayout {
                     .filter(|dof| dof.is_rotation())
                     .map(|&dof| Channel {
                         bone: bone.name.clone(),
-                        dof,
+                        dof: Some(dof),
                     })
             })
             .collect();
         FeatureLayout { channels }
+    }
+
+    /// `columns` plain data columns named `c0`, `c1`, … (for feature matrices from files).
+    pub fn columns(columns: usize) -> FeatureLayout {
+        FeatureLayout {
+            channels: (0..columns)
+                .map(|i| Channel {
+                    bone: format!("c{i}"),
+                    dof: None,
+                })
+                .collect(),
+        }
     }
 
     /// Number of feature dimensions.

@@ -1,0 +1,111 @@
+//! `gaitkeeper score`: log-likelihoods of one walk (or feature matrix) under one or more models.
+
+use super::features_csv::read_sequences;
+use super::input::ReadArgs;
+use anyhow::{Context, Result};
+use clap::Args;
+use gaitkeeper::model::SubjectModel;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `score`.
+#[derive(Debug, Args)]
+pub struct ScoreArgs {
+    /// Model files written by `train`, then (without `--features`) the walk to score (AMC, plain or
+    /// gzip): `score A.json B.json --asf S.asf WALK.amc`.
+    #[arg(required = true, value_name = "MODEL.json... WALK.amc")]
+    inputs: Vec<PathBuf>,
+    /// The walk's ASF skeleton.
+    #[arg(long, required_unless_present = "features")]
+    asf: Option<PathBuf>,
+    /// A plain feature matrix instead of a walk (CSV, one frame per row, no header).
+    #[arg(long)]
+    features: Option<PathBuf>,
+    /// Frames per sequence in `--features`.
+    #[arg(long, value_delimiter = ',', requires = "features")]
+    lengths: Vec<usize>,
+    /// Print a JSON list.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+#[derive(Debug, Serialize)]
+struct Row {
+    model: String,
+    subject: String,
+    sequence: usize,
+    frames: usize,
+    log_likelihood: f64,
+    log_likelihood_per_frame: f64,
+}
+
+/// Reads a model file.
+pub fn load_model(path: &Path) -> Result<SubjectModel> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    SubjectModel::from_json(&text).with_context(|| format!("{}", path.display()))
+}
+
+/// Runs `score`.
+pub fn run(args: &ScoreArgs) -> Result<()> {
+    let (model_paths, walk) = match (&args.features, args.inputs.split_last()) {
+        (None, Some((walk, models))) if !models.is_empty() => (models, Some(walk)),
+        (None, _) => anyhow::bail!("give one or more models, then the walk to score"),
+        (Some(_), _) => (args.inputs.as_slice(), None),
+    };
+    let models = model_paths
+        .iter()
+        .map(|path| load_model(path))
+        .collect::<Result<Vec<_>>>()?;
+    let mut rows = Vec::new();
+    if let Some(path) = &args.features {
+        let sequences = read_sequences(path, &args.lengths)?;
+        for (model, model_path) in models.iter().zip(model_paths) {
+            for (index, sequence) in sequences.iter().enumerate() {
+                let score = model
+                    .score_features(sequence)
+                    .with_context(|| format!("{}", model_path.display()))?;
+                rows.push(row(model, model_path, index, score));
+            }
+        }
+    } else {
+        let asf = args.asf.as_ref().context("--asf is required")?;
+        let walk = walk.context("give the walk to score")?;
+        let skeleton = args.read.skeleton(asf)?;
+        let motion = args.read.motion(walk, &skeleton)?;
+        for (model, model_path) in models.iter().zip(model_paths) {
+            let score = model
+                .score(&motion)
+                .with_context(|| format!("{}", model_path.display()))?;
+            rows.push(row(model, model_path, 0, score));
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        for r in &rows {
+            println!(
+                "{:<24} {:>14.2} nats  {:>10.3} nats/frame  ({} frames)",
+                r.subject, r.log_likelihood, r.log_likelihood_per_frame, r.frames
+            );
+        }
+    }
+    Ok(())
+}
+
+fn row(
+    model: &SubjectModel,
+    path: &Path,
+    sequence: usize,
+    score: gaitkeeper::model::ModelScore,
+) -> Row {
+    Row {
+        model: path.display().to_string(),
+        subject: model.subject.clone(),
+        sequence,
+        frames: score.frames,
+        log_likelihood: score.log_likelihood,
+        log_likelihood_per_frame: score.log_likelihood_per_frame,
+    }
+}

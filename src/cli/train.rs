@@ -1,0 +1,165 @@
+//! `gaitkeeper train`: fit one subject's gait model from walks (or a plain feature matrix).
+
+use super::features_csv::read_sequences;
+use super::input::ReadArgs;
+use anyhow::{Context, Result, ensure};
+use clap::Args;
+use gaitkeeper::features::{FeatureLayout, Scaling};
+use gaitkeeper::hmm::{CovarianceKind, InitMethod, Topology};
+use gaitkeeper::model::{TrainConfig, TrainingWalk, train_from_features, train_subject};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `train`. Defaults are the settings evaluation found best.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The subject's ASF skeleton (required with walks).
+    #[arg(long, required_unless_present = "features")]
+    asf: Option<PathBuf>,
+    /// Training walks (AMC, plain or gzip).
+    #[arg(required_unless_present = "features", conflicts_with = "features")]
+    walks: Vec<PathBuf>,
+    /// A plain feature matrix instead of walks: CSV, one frame per row, no header.
+    #[arg(long)]
+    features: Option<PathBuf>,
+    /// Frames per sequence in `--features`, e.g. `600,600,600` (default: one sequence).
+    #[arg(long, value_delimiter = ',', requires = "features")]
+    lengths: Vec<usize>,
+    /// Where to write the model (JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// Subject id stored in the model (default: the output file name without extension).
+    #[arg(long)]
+    subject: Option<String>,
+    /// Hidden states.
+    #[arg(long, default_value_t = 4)]
+    states: usize,
+    /// Emission covariance: spherical, diag, full or ppca:Q.
+    #[arg(long, default_value = "diag")]
+    covariance: CovarianceKind,
+    /// Transition topology: ergodic, left-right or cyclic.
+    #[arg(long, default_value = "cyclic")]
+    topology: Topology,
+    /// Initialiser: paper (K-means from random frames) or default (k-means++ ordered along the cycle).
+    #[arg(long, default_value = "default")]
+    init: InitMethod,
+    /// EM restarts; the best objective wins.
+    #[arg(long, default_value_t = 3)]
+    restarts: usize,
+    /// Seed of every random step.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// EM iterations per restart.
+    #[arg(long, default_value_t = 100)]
+    max_iter: usize,
+    /// Relative per-frame convergence tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    tol: f64,
+    /// Feature scaling after centring: none, global or per-channel.
+    #[arg(long, default_value = "per-channel")]
+    scaling: Scaling,
+    /// Print the fit report as JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+impl TrainArgs {
+    fn config(&self) -> TrainConfig {
+        TrainConfig {
+            n_states: self.states,
+            covariance: self.covariance,
+            topology: self.topology,
+            init: self.init,
+            restarts: self.restarts,
+            seed: self.seed,
+            max_iter: self.max_iter,
+            tol: self.tol,
+            scaling: self.scaling,
+            ..TrainConfig::default()
+        }
+    }
+}
+
+/// Runs `train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    let subject = match &args.subject {
+        Some(subject) => subject.clone(),
+        None => args
+            .out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .context("--out needs a file name")?,
+    };
+    let config = args.config();
+    let model = if let Some(path) = &args.features {
+        let sequences = read_sequences(path, &args.lengths)?;
+        let layout = FeatureLayout::columns(sequences[0].ncols());
+        let names = (0..sequences.len())
+            .map(|i| format!("sequence {i}"))
+            .collect();
+        train_from_features(&subject, layout, names, &sequences, &config)?
+    } else {
+        let asf = args.asf.as_ref().context("--asf is required with walks")?;
+        ensure!(!args.walks.is_empty(), "give at least one walk");
+        let skeleton = args.read.skeleton(asf)?;
+        let motions = args
+            .walks
+            .iter()
+            .map(|path| args.read.motion(path, &skeleton))
+            .collect::<Result<Vec<_>>>()?;
+        let names: Vec<String> = args.walks.iter().map(|p| walk_name(p)).collect();
+        let walks: Vec<TrainingWalk<'_>> = motions
+            .iter()
+            .zip(&names)
+            .map(|(motion, name)| TrainingWalk {
+                name,
+                skeleton: &skeleton,
+                motion,
+            })
+            .collect();
+        train_subject(&subject, &walks, &config)?
+    };
+    std::fs::write(&args.out, model.to_json())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let report = &model.fit_report;
+    if args.json {
+        let mut value = serde_json::to_value(report)?;
+        if let Some(object) = value.as_object_mut() {
+            object.insert("subject".into(), json!(model.subject));
+            object.insert("model".into(), json!(args.out.display().to_string()));
+        }
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        println!(
+            "{}: {} frames in {} walks, {} iterations ({}), log-likelihood {:.1}, {:.0} ms -> {}",
+            model.subject,
+            report.n_frames,
+            report.n_sequences,
+            report.iterations,
+            if report.converged {
+                "converged"
+            } else {
+                "not converged"
+            },
+            report.best_objective,
+            report.elapsed_ms,
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// A walk's name from its path: `07_01.amc.gz` gives `07_01`.
+pub fn walk_name(path: &std::path::Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name.strip_suffix(".gz").unwrap_or(&name);
+    name.strip_suffix(".amc")
+        .or_else(|| name.strip_suffix(".AMC"))
+        .unwrap_or(name)
+        .to_string()
+}

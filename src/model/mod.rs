@@ -1,0 +1,11 @@
+//! Subject models: training a person's gait HMM from walks, scoring walks, the model file.
+
+mod config;
+mod error;
+mod subject_model;
+mod train;
+
+pub use config::TrainConfig;
+pub use error::ModelError;
+pub use subject_model::{MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary};
+pub use train::{TrainingWalk, train_from_features, train_subject, training_features};

@@ -1,0 +1,100 @@
+//! Training a subject model from walks: features, normalisation, HMM fit.
+
+use super::config::TrainConfig;
+use super::error::ModelError;
+use super::subject_model::{MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary};
+use crate::features::{FeatureLayout, Normalisation, extract_features};
+use crate::hmm::fit;
+use crate::mocap::{Motion, Skeleton};
+use nalgebra::DMatrix;
+
+/// One training walk and the skeleton it was captured with.
+#[derive(Debug, Clone, Copy)]
+pub struct TrainingWalk<'a> {
+    /// A name for reports (e.g. `07_01`).
+    pub name: &'a str,
+    /// The subject's skeleton.
+    pub skeleton: &'a Skeleton,
+    /// The walk.
+    pub motion: &'a Motion,
+}
+
+/// Raw joint-angle features of every walk, all in the first walk's layout.
+pub fn training_features(
+    walks: &[TrainingWalk<'_>],
+) -> Result<(FeatureLayout, Vec<DMatrix<f64>>), ModelError> {
+    let first = walks.first().ok_or(ModelError::NoWalks)?;
+    let layout = FeatureLayout::joint_angles(first.skeleton);
+    let features = walks
+        .iter()
+        .map(|walk| {
+            let own = FeatureLayout::joint_angles(walk.skeleton);
+            if own != layout {
+                let (missing, extra) = layout.difference(&own);
+                return Err(ModelError::Features {
+                    walk: walk.name.to_string(),
+                    source: crate::features::FeatureError::LayoutMismatch { missing, extra },
+                });
+            }
+            extract_features(walk.motion, &layout).map_err(|source| ModelError::Features {
+                walk: walk.name.to_string(),
+                source,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((layout, features))
+}
+
+/// Trains `subject`'s model from raw features already in `layout`.
+pub fn train_from_features(
+    subject: &str,
+    layout: FeatureLayout,
+    names: Vec<String>,
+    raw: &[DMatrix<f64>],
+    config: &TrainConfig,
+) -> Result<SubjectModel, ModelError> {
+    if raw.is_empty() {
+        return Err(ModelError::NoWalks);
+    }
+    let refs: Vec<&DMatrix<f64>> = raw.iter().collect();
+    let normalisation =
+        Normalisation::fit(&refs, config.scaling, config.min_scale_deg).map_err(|source| {
+            ModelError::Features {
+                walk: names.first().cloned().unwrap_or_default(),
+                source,
+            }
+        })?;
+    let normalised = raw
+        .iter()
+        .map(|x| normalisation.apply(x))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|source| ModelError::Features {
+            walk: names.first().cloned().unwrap_or_default(),
+            source,
+        })?;
+    let (hmm, fit_report) = fit(&normalised, &config.fit_options())?;
+    Ok(SubjectModel {
+        format_version: MODEL_FORMAT_VERSION,
+        subject: subject.to_string(),
+        layout,
+        normalisation,
+        hmm,
+        config: config.clone(),
+        fit_report,
+        training: TrainingSummary {
+            walks: names,
+            frames: raw.iter().map(DMatrix::nrows).collect(),
+        },
+    })
+}
+
+/// Trains `subject`'s model from walks.
+pub fn train_subject(
+    subject: &str,
+    walks: &[TrainingWalk<'_>],
+    config: &TrainConfig,
+) -> Result<SubjectModel, ModelError> {
+    let (layout, raw) = training_features(walks)?;
+    let names = walks.iter().map(|w| w.name.to_string()).collect();
+    train_from_features(subject, layout, names, &raw, config)
+}
