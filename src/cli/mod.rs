@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
 mod features_csv;
+mod identify;
 mod input;
 mod inspect;
 mod score;
@@ -25,6 +26,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Log-likelihood of a walk under one or more models.
     Score(score::ScoreArgs),
+    /// Who is this walk? Ranks a directory of models and decides match or unknown.
+    Identify(identify::IdentifyArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -34,6 +37,7 @@ pub fn run() -> ExitCode {
         Command::Inspect(args) => inspect::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Score(args) => score::run(&args),
+        Command::Identify(args) => identify::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

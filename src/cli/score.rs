@@ -47,6 +47,17 @@ pub fn load_model(path: &Path) -> Result<SubjectModel> {
     SubjectModel::from_json(&text).with_context(|| format!("{}", path.display()))
 }
 
+/// A model's subject id: the one given to `train --subject`, else the file name without extension.
+pub fn subject_id(model: &SubjectModel, path: &Path) -> String {
+    if model.subject.is_empty() {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    } else {
+        model.subject.clone()
+    }
+}
+
 /// Runs `score`.
 pub fn run(args: &ScoreArgs) -> Result<()> {
     let (model_paths, walk) = match (&args.features, args.inputs.split_last()) {
@@ -102,7 +113,7 @@ fn row(
 ) -> Row {
     Row {
         model: path.display().to_string(),
-        subject: model.subject.clone(),
+        subject: subject_id(model, path),
         sequence,
         frames: score.frames,
         log_likelihood: score.log_likelihood,

@@ -28,7 +28,7 @@ pub struct TrainArgs {
     /// Where to write the model (JSON).
     #[arg(long)]
     out: PathBuf,
-    /// Subject id stored in the model (default: the output file name without extension).
+    /// Subject id stored in the model (without it, the model file's name is the id).
     #[arg(long)]
     subject: Option<String>,
     /// Hidden states.
@@ -84,14 +84,7 @@ impl TrainArgs {
 
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let subject = match &args.subject {
-        Some(subject) => subject.clone(),
-        None => args
-            .out
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .context("--out needs a file name")?,
-    };
+    let subject = args.subject.clone().unwrap_or_default();
     let config = args.config();
     let model = if let Some(path) = &args.features {
         let sequences = read_sequences(path, &args.lengths)?;
@@ -127,14 +120,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.json {
         let mut value = serde_json::to_value(report)?;
         if let Some(object) = value.as_object_mut() {
-            object.insert("subject".into(), json!(model.subject));
+            object.insert(
+                "subject".into(),
+                json!(super::score::subject_id(&model, &args.out)),
+            );
             object.insert("model".into(), json!(args.out.display().to_string()));
         }
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
         println!(
-            "{}: {} frames in {} walks, {} iterations ({}), log-likelihood {:.1}, {:.0} ms -> {}",
-            model.subject,
+            "{}: {} frames in {} sequences, {} iterations ({}), log-likelihood {:.1}, {:.0} ms -> {}",
+            super::score::subject_id(&model, &args.out),
             report.n_frames,
             report.n_sequences,
             report.iterations,

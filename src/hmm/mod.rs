@@ -7,6 +7,7 @@
 // Index loops over states and features read better than iterator chains in these kernels.
 #![allow(clippy::needless_range_loop)]
 
+mod conditional;
 mod covariance;
 mod data;
 mod emission;
@@ -28,6 +29,7 @@ mod stats;
 mod topology;
 mod viterbi;
 
+pub use conditional::frame_log_likelihoods;
 pub use covariance::{Covariance, CovarianceKind};
 pub use error::HmmError;
 pub use fit::{em_step, fit, fit_from};

@@ -7,5 +7,7 @@ mod train;
 
 pub use config::TrainConfig;
 pub use error::ModelError;
-pub use subject_model::{MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary};
+pub use subject_model::{
+    Calibration, MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary, median,
+};
 pub use train::{TrainingWalk, train_from_features, train_subject, training_features};

@@ -3,6 +3,7 @@
 use super::config::TrainConfig;
 use super::error::ModelError;
 use crate::features::{FeatureLayout, Normalisation, extract_features};
+use crate::hmm::frame_log_likelihoods;
 use crate::hmm::{FitReport, GaussianHmm};
 use crate::mocap::Motion;
 use nalgebra::DMatrix;
@@ -18,6 +19,15 @@ pub struct TrainingSummary {
     pub walks: Vec<String>,
     /// Frames per walk.
     pub frames: Vec<usize>,
+}
+
+/// How well the model fits its own training walks, the reference for normalised scores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Median over frames of `log p(x_t | x_<t)` (raw-angle scale), for each training walk.
+    pub training_frame_median: Vec<f64>,
+    /// Their mean: the fit a genuine walk is compared with.
+    pub reference: f64,
 }
 
 /// One subject's gait model, self-contained: it can refuse a walk whose layout differs.
@@ -37,6 +47,8 @@ pub struct SubjectModel {
     pub config: TrainConfig,
     /// How the fit went.
     pub fit_report: FitReport,
+    /// Reference fit for normalised scores.
+    pub calibration: Calibration,
     /// What it was trained on.
     pub training: TrainingSummary,
 }
@@ -80,6 +92,30 @@ impl SubjectModel {
         })
     }
 
+    /// Per-frame conditional log-likelihoods of raw features, on the raw-angle scale.
+    pub fn frame_log_likelihoods(&self, raw: &DMatrix<f64>) -> Result<Vec<f64>, ModelError> {
+        let z = self
+            .normalisation
+            .apply(raw)
+            .map_err(|source| ModelError::Features {
+                walk: "probe".into(),
+                source,
+            })?;
+        let jacobian = self.normalisation.log_jacobian_per_frame();
+        Ok(frame_log_likelihoods(&self.hmm, &z)?
+            .into_iter()
+            .map(|value| value + jacobian)
+            .collect())
+    }
+
+    /// The normalised score of a walk from its per-frame log-likelihoods: how much worse than the
+    /// training walks its median frame fits, in nats per frame per feature dimension (0 = as well
+    /// as training; genuine walks stay near 0, other people's walks fall far below).
+    pub fn normalised_score(&self, frame_log_likelihoods: Vec<f64>) -> f64 {
+        (median(frame_log_likelihoods) - self.calibration.reference)
+            / self.layout.len().max(1) as f64
+    }
+
     /// Scores a motion.
     pub fn score(&self, motion: &Motion) -> Result<ModelScore, ModelError> {
         self.score_features(&self.raw_features(motion)?)
@@ -118,4 +154,14 @@ impl SubjectModel {
         }
         Ok(model)
     }
+}
+
+/// The median of the non-NaN values (the lower middle for even counts); −∞ when there are none.
+pub fn median(mut values: Vec<f64>) -> f64 {
+    values.retain(|v| !v.is_nan());
+    if values.is_empty() {
+        return f64::NEG_INFINITY;
+    }
+    values.sort_by(f64::total_cmp);
+    values[(values.len() - 1) / 2]
 }

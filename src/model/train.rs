@@ -2,7 +2,9 @@
 
 use super::config::TrainConfig;
 use super::error::ModelError;
-use super::subject_model::{MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary};
+use super::subject_model::{
+    Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary, median,
+};
 use crate::features::{FeatureLayout, Normalisation, extract_features};
 use crate::hmm::fit;
 use crate::mocap::{Motion, Skeleton};
@@ -73,7 +75,7 @@ pub fn train_from_features(
             source,
         })?;
     let (hmm, fit_report) = fit(&normalised, &config.fit_options())?;
-    Ok(SubjectModel {
+    let mut model = SubjectModel {
         format_version: MODEL_FORMAT_VERSION,
         subject: subject.to_string(),
         layout,
@@ -81,11 +83,24 @@ pub fn train_from_features(
         hmm,
         config: config.clone(),
         fit_report,
+        calibration: Calibration {
+            training_frame_median: Vec::new(),
+            reference: 0.0,
+        },
         training: TrainingSummary {
             walks: names,
             frames: raw.iter().map(DMatrix::nrows).collect(),
         },
-    })
+    };
+    let medians = raw
+        .iter()
+        .map(|x| model.frame_log_likelihoods(x).map(median))
+        .collect::<Result<Vec<f64>, _>>()?;
+    model.calibration = Calibration {
+        reference: medians.iter().sum::<f64>() / medians.len() as f64,
+        training_frame_median: medians,
+    };
+    Ok(model)
 }
 
 /// Trains `subject`'s model from walks.

@@ -1,0 +1,216 @@
+//! Identification (1:N) and verification (1:1) of a walk against enrolled subject models.
+//!
+//! Candidates are ranked by per-frame log-likelihood (the paper's maximum-likelihood rule). The
+//! decision uses the top candidate's normalised score: how much worse than that model's own training
+//! walks the median frame of the probe fits, in nats per frame per dimension. Genuine walks score
+//! near 0; other people's walks score far below the default threshold.
+
+use super::quality::{Quality, QualityOptions, assess_quality};
+use crate::mocap::{Motion, Skeleton};
+use crate::model::{ModelError, SubjectModel};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Default decision threshold on the normalised score.
+pub const DEFAULT_THRESHOLD: f64 = -2.5;
+
+/// Options of [`identify`] and [`verify`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IdentifyOptions {
+    /// Candidates returned. Default 5.
+    pub top_k: usize,
+    /// Threshold on the normalised score. Default [`DEFAULT_THRESHOLD`].
+    pub threshold: f64,
+    /// The input-quality gate.
+    pub quality: QualityOptions,
+}
+
+impl Default for IdentifyOptions {
+    fn default() -> Self {
+        IdentifyOptions {
+            top_k: 5,
+            threshold: DEFAULT_THRESHOLD,
+            quality: QualityOptions::default(),
+        }
+    }
+}
+
+/// Match or unknown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Decision {
+    /// The top candidate is accepted.
+    Match,
+    /// Nobody enrolled is accepted.
+    Unknown,
+}
+
+/// Why a decision is `unknown`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnknownReason {
+    /// The best normalised score is below the threshold.
+    BelowThreshold,
+    /// The probe failed the quality gate.
+    Quality,
+    /// No model could score the probe.
+    EmptyGallery,
+}
+
+/// One enrolled subject's scores for the probe.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Subject id.
+    pub subject: String,
+    /// Normalised score (higher is better; compared with the threshold).
+    pub score: f64,
+    /// Raw log-likelihood of the probe's joint angles (nats).
+    pub log_likelihood: f64,
+    /// Raw log-likelihood per frame.
+    pub log_likelihood_per_frame: f64,
+}
+
+/// The answer to "who is this?".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Identification {
+    /// Match or unknown.
+    pub decision: Decision,
+    /// The matched subject.
+    pub subject: Option<String>,
+    /// Why the decision is unknown.
+    pub reason: Option<UnknownReason>,
+    /// The threshold applied.
+    pub threshold: f64,
+    /// Best candidates first (at most `top_k`).
+    pub candidates: Vec<Candidate>,
+    /// The quality gate's findings.
+    pub quality: Quality,
+}
+
+/// The answer to "is this subject X?".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Verification {
+    /// Whether the claim is accepted.
+    pub accepted: bool,
+    /// The claimed subject's scores.
+    pub candidate: Candidate,
+    /// The threshold applied.
+    pub threshold: f64,
+    /// The quality gate's findings.
+    pub quality: Quality,
+}
+
+/// Scores the probe against every model whose layout it has; fails only if none can score it.
+pub fn score_gallery(
+    gallery: &[&SubjectModel],
+    motion: &Motion,
+) -> Result<Vec<Candidate>, ModelError> {
+    let mut features: Vec<(
+        &crate::features::FeatureLayout,
+        Result<DMatrix<f64>, ModelError>,
+    )> = Vec::new();
+    for model in gallery {
+        if !features.iter().any(|(layout, _)| **layout == model.layout) {
+            features.push((&model.layout, model.raw_features(motion)));
+        }
+    }
+    let raw_for = |model: &SubjectModel| {
+        features
+            .iter()
+            .find(|(layout, _)| **layout == model.layout)
+            .map(|(_, raw)| raw)
+    };
+    let scored: Vec<Result<Candidate, ModelError>> = gallery
+        .par_iter()
+        .map(|model| {
+            let raw = match raw_for(model) {
+                Some(Ok(raw)) => raw,
+                Some(Err(error)) => return Err(error.clone()),
+                None => return Err(ModelError::NoWalks),
+            };
+            let frames = model.frame_log_likelihoods(raw)?;
+            let count = frames.len().max(1) as f64;
+            let log_likelihood: f64 = frames.iter().sum();
+            Ok(Candidate {
+                subject: model.subject.clone(),
+                score: model.normalised_score(frames),
+                log_likelihood,
+                log_likelihood_per_frame: log_likelihood / count,
+            })
+        })
+        .collect();
+    let mut first_error = None;
+    let mut candidates = Vec::with_capacity(scored.len());
+    for result in scored {
+        match result {
+            Ok(candidate) => candidates.push(candidate),
+            Err(error) => {
+                first_error.get_or_insert(error);
+            }
+        }
+    }
+    if candidates.is_empty()
+        && let Some(error) = first_error
+    {
+        return Err(error);
+    }
+    candidates.sort_by(|a, b| {
+        b.log_likelihood_per_frame
+            .total_cmp(&a.log_likelihood_per_frame)
+            .then_with(|| a.subject.cmp(&b.subject))
+    });
+    Ok(candidates)
+}
+
+/// Who is this walk? Ranks the gallery and decides match or unknown.
+pub fn identify(
+    gallery: &[&SubjectModel],
+    skeleton: &Skeleton,
+    motion: &Motion,
+    options: &IdentifyOptions,
+) -> Result<Identification, ModelError> {
+    let quality = assess_quality(skeleton, motion, &options.quality);
+    let mut candidates = if gallery.is_empty() {
+        Vec::new()
+    } else {
+        score_gallery(gallery, motion)?
+    };
+    let (decision, subject, reason) = match candidates.first() {
+        None => (Decision::Unknown, None, Some(UnknownReason::EmptyGallery)),
+        Some(_) if !quality.passed => (Decision::Unknown, None, Some(UnknownReason::Quality)),
+        Some(top) if top.score >= options.threshold => {
+            (Decision::Match, Some(top.subject.clone()), None)
+        }
+        Some(_) => (Decision::Unknown, None, Some(UnknownReason::BelowThreshold)),
+    };
+    candidates.truncate(options.top_k.max(1));
+    Ok(Identification {
+        decision,
+        subject,
+        reason,
+        threshold: options.threshold,
+        candidates,
+        quality,
+    })
+}
+
+/// Is this walk the claimed subject's?
+pub fn verify(
+    claimed: &SubjectModel,
+    skeleton: &Skeleton,
+    motion: &Motion,
+    options: &IdentifyOptions,
+) -> Result<Verification, ModelError> {
+    let quality = assess_quality(skeleton, motion, &options.quality);
+    let candidate = score_gallery(&[claimed], motion)?
+        .into_iter()
+        .next()
+        .ok_or(ModelError::NoWalks)?;
+    Ok(Verification {
+        accepted: quality.passed && candidate.score >= options.threshold,
+        candidate,
+        threshold: options.threshold,
+        quality,
+    })
+}
