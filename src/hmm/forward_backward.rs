@@ -43,39 +43,35 @@ pub(crate) fn forward_loglik(
     if t_len == 0 {
         return 0.0;
     }
+    let a = transmat.as_slice();
+    let lb = logb.as_slice();
     let mut alpha = vec![0.0; s];
     let mut next = vec![0.0; s];
     let mut ll = 0.0;
-    let mut bt = vec![0.0; s];
     for t in 0..t_len {
-        let col = logb.column(t);
+        let col = &lb[t * s..(t + 1) * s];
         let m = col.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         if !m.is_finite() {
             return log_forward(logb, startprob, transmat);
         }
+        let mut c = 0.0;
         for j in 0..s {
-            bt[j] = (col[j] - m).exp();
+            let prior = if t == 0 {
+                startprob[j]
+            } else {
+                let aj = &a[j * s..(j + 1) * s];
+                alpha.iter().zip(aj).map(|(x, y)| x * y).sum()
+            };
+            let v = prior * (col[j] - m).exp();
+            next[j] = v;
+            c += v;
         }
-        if t == 0 {
-            for j in 0..s {
-                next[j] = startprob[j] * bt[j];
-            }
-        } else {
-            for j in 0..s {
-                let a = transmat.column(j);
-                let mut acc = 0.0;
-                for i in 0..s {
-                    acc += alpha[i] * a[i];
-                }
-                next[j] = acc * bt[j];
-            }
-        }
-        let c: f64 = next.iter().sum();
         if !(c > 0.0 && c.is_finite()) {
             return log_forward(logb, startprob, transmat);
         }
+        let inv = 1.0 / c;
         for j in 0..s {
-            alpha[j] = next[j] / c;
+            alpha[j] = next[j] * inv;
         }
         ll += c.ln() + m;
     }
@@ -198,70 +194,76 @@ fn scaled(
         return None;
     }
     let (b, shifts) = shifted(logb);
-    let at = transmat.transpose();
-    let mut alpha = DMatrix::zeros(s, t_len);
+    let b = b.as_slice();
+    let a = transmat.as_slice();
+    let at_m = transmat.transpose();
+    let at = at_m.as_slice();
+    let mut alpha = vec![0.0; s * t_len];
     let mut scale = vec![0.0; t_len];
     let mut ll = 0.0;
     for t in 0..t_len {
         let mut c = 0.0;
         for j in 0..s {
-            let v = if t == 0 {
-                startprob[j] * b[(j, 0)]
+            let prior = if t == 0 {
+                startprob[j]
             } else {
-                let a = transmat.column(j);
-                let prev = alpha.column(t - 1);
-                let mut acc = 0.0;
-                for i in 0..s {
-                    acc += prev[i] * a[i];
-                }
-                acc * b[(j, t)]
+                let prev = &alpha[(t - 1) * s..t * s];
+                prev.iter()
+                    .zip(&a[j * s..(j + 1) * s])
+                    .map(|(x, y)| x * y)
+                    .sum()
             };
-            alpha[(j, t)] = v;
+            let v = prior * b[t * s + j];
+            alpha[t * s + j] = v;
             c += v;
         }
         if !(c > 0.0 && c.is_finite()) {
             return None;
         }
-        for j in 0..s {
-            alpha[(j, t)] /= c;
-        }
+        let inv = 1.0 / c;
+        alpha[t * s..(t + 1) * s].iter_mut().for_each(|v| *v *= inv);
         scale[t] = c;
         ll += c.ln() + shifts[t];
     }
-    let mut beta = DMatrix::from_element(s, t_len, 1.0);
-    let mut xi_sum = DMatrix::zeros(s, s);
+    let mut beta = vec![1.0; s * t_len];
+    let mut xi = vec![0.0; s * s];
     let mut tmp = vec![0.0; s];
     for t in (0..t_len.saturating_sub(1)).rev() {
+        let inv = 1.0 / scale[t + 1];
         for j in 0..s {
-            tmp[j] = b[(j, t + 1)] * beta[(j, t + 1)] / scale[t + 1];
+            tmp[j] = b[(t + 1) * s + j] * beta[(t + 1) * s + j] * inv;
         }
         for i in 0..s {
-            let row = at.column(i);
-            let ai = alpha[(i, t)];
+            let row = &at[i * s..(i + 1) * s];
+            let ai = alpha[t * s + i];
             let mut acc = 0.0;
             for j in 0..s {
                 let v = row[j] * tmp[j];
                 acc += v;
-                xi_sum[(i, j)] += ai * v;
+                xi[i * s + j] += ai * v;
             }
-            beta[(i, t)] = acc;
+            beta[t * s + i] = acc;
         }
     }
-    let mut gamma = alpha;
-    for t in 0..t_len {
+    let mut gamma = DMatrix::from_vec(s, t_len, alpha);
+    for (gc, bc) in gamma
+        .as_mut_slice()
+        .chunks_exact_mut(s)
+        .zip(beta.chunks_exact(s))
+    {
         let mut sum = 0.0;
-        for j in 0..s {
-            let g = gamma[(j, t)] * beta[(j, t)];
-            gamma[(j, t)] = g;
-            sum += g;
+        for (g, bv) in gc.iter_mut().zip(bc) {
+            *g *= bv;
+            sum += *g;
         }
         if !(sum > 0.0 && sum.is_finite()) {
             return None;
         }
-        for j in 0..s {
-            gamma[(j, t)] /= sum;
-        }
+        let inv = 1.0 / sum;
+        gc.iter_mut().for_each(|g| *g *= inv);
     }
+    // xi was accumulated row-major (i * s + j); nalgebra is column-major.
+    let xi_sum = DMatrix::from_row_slice(s, s, &xi);
     Some(Posteriors {
         log_likelihood: ll,
         gamma,

@@ -53,6 +53,15 @@ pub mod kernels {
     ) -> f64 {
         super::forward_backward::log_forward(logb, startprob, transmat)
     }
+
+    /// Scaled forward algorithm (the production path) over an S x T log-density matrix.
+    pub fn forward_loglik(
+        logb: &DMatrix<f64>,
+        startprob: &DVector<f64>,
+        transmat: &DMatrix<f64>,
+    ) -> f64 {
+        super::forward_backward::forward_loglik(logb, startprob, transmat)
+    }
 }
 
 #[cfg(test)]
