@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
+mod eval;
 mod features_csv;
 mod identify;
 mod input;
@@ -28,6 +29,8 @@ enum Command {
     Score(score::ScoreArgs),
     /// Who is this walk? Ranks a directory of models and decides match or unknown.
     Identify(identify::IdentifyArgs),
+    /// Run the evaluation protocols over a manifest and write a report folder.
+    Eval(eval::EvalArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -38,6 +41,7 @@ pub fn run() -> ExitCode {
         Command::Train(args) => train::run(&args),
         Command::Score(args) => score::run(&args),
         Command::Identify(args) => identify::run(&args),
+        Command::Eval(args) => eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

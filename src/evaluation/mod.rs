@@ -1,11 +1,24 @@
-//! Biometric evaluation: identification and verification rates, intervals, tests, reports.
+//! Biometric evaluation: identification and verification rates, intervals, tests, protocols, reports.
 
 mod identification;
+mod manifest;
+mod protocols;
 mod rates;
+mod report;
+mod split;
+mod svg;
 mod verification;
 
 pub use identification::{
     ClosedSet, Confusion, OpenSet, OpenSetPoint, ProbeScores, closed_set, confusion, open_set_point,
 };
+pub use manifest::{Corpus, EnrolledSubject, Impostor, Manifest, Walk, combination, combinations};
+pub use protocols::{
+    Comparison, Configuration, CrossValidation, EvalOptions, MainSplitResult, OpenSetResult,
+    PAPER_PPCA_LATENT_DIMS, Progress, Report, cross_validation_splits, dtw_baseline, evaluate,
+    main_split, our_configurations, paper_configurations,
+};
 pub use rates::{McNemar, Proportion};
+pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};
+pub use split::{Method, Split, SplitScores, run_split};
 pub use verification::{OperatingPoint, Verification, operating_point};

@@ -1,0 +1,67 @@
+//! `gaitkeeper eval`: run the evaluation protocols over a manifest and write a report folder.
+
+use anyhow::{Result, anyhow};
+use clap::Args;
+use gaitkeeper::evaluation::{EvalOptions, Manifest, evaluate, paper_table, write_report};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+/// Arguments of `eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The manifest: which walks train, which test, which are impostors.
+    #[arg(long, default_value = "data/manifests/cmu-walks.json")]
+    manifest: PathBuf,
+    /// Folder holding `subjects/SS/SS.asf` and `subjects/SS/SS_TT.amc[.gz]`.
+    #[arg(long, default_value = "data/cmu")]
+    data: PathBuf,
+    /// Report folder (report.md, report.json, cmc.svg, det.svg, confusion.svg).
+    #[arg(long, default_value = "reports/eval")]
+    out: PathBuf,
+    /// Only the default, the paper's settings and DTW on the main split; 5 cross-validation splits.
+    #[arg(long)]
+    quick: bool,
+    /// Most cross-validation splits (default: all).
+    #[arg(long)]
+    splits: Option<usize>,
+    /// Skip the open-set rotations.
+    #[arg(long)]
+    no_open_set: bool,
+}
+
+/// Runs `eval`.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let manifest = Manifest::read(&args.manifest).map_err(|e| anyhow!(e))?;
+    let corpus = manifest.load(&args.data).map_err(|e| anyhow!(e))?;
+    let options = EvalOptions {
+        all_configurations: !args.quick,
+        max_splits: args
+            .splits
+            .unwrap_or(if args.quick { 5 } else { usize::MAX }),
+        open_set: !args.no_open_set,
+    };
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let last = Mutex::new(String::new());
+    let progress = |what: &str, done: usize, total: usize| {
+        if let Ok(mut last) = last.lock()
+            && *last != what
+        {
+            *last = what.to_string();
+            bar.set_message(what.to_string());
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let report = evaluate(&manifest, &corpus, &options, &progress).map_err(|e| anyhow!(e))?;
+    bar.finish_and_clear();
+    write_report(&report, &args.out)?;
+    println!("{}", paper_table(&report));
+    println!("report written to {}", args.out.join("report.md").display());
+    Ok(())
+}
