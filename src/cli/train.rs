@@ -58,6 +58,12 @@ pub struct TrainArgs {
     /// Feature scaling after centring: none, global or per-channel.
     #[arg(long, default_value = "per-channel")]
     scaling: Scaling,
+    /// Reduce the normalised joint angles to this many principal components.
+    #[arg(long, value_name = "K")]
+    pca: Option<usize>,
+    /// Weigh each joint angle by its spread over the training walks (diag or spherical only).
+    #[arg(long)]
+    joint_weighting: bool,
     /// Print the fit report as JSON.
     #[arg(long)]
     json: bool,
@@ -77,6 +83,8 @@ impl TrainArgs {
             max_iter: self.max_iter,
             tol: self.tol,
             scaling: self.scaling,
+            pca_components: self.pca,
+            joint_weighting: self.joint_weighting,
             ..TrainConfig::default()
         }
     }

@@ -3,7 +3,7 @@
 //! Their sum is the walk's log-likelihood; their distribution shows whether a walk fits a model
 //! throughout or only in parts (a stumble or a turn at the end of a capture).
 
-use super::logsumexp::logsumexp;
+use super::weighted::conditional_log_likelihoods;
 use super::{GaussianHmm, HmmError};
 use nalgebra::DMatrix;
 
@@ -11,32 +11,11 @@ use nalgebra::DMatrix;
 /// log-space forward pass (exact even when every state is hundreds of nats below the best one).
 pub fn frame_log_likelihoods(hmm: &GaussianHmm, x: &DMatrix<f64>) -> Result<Vec<f64>, HmmError> {
     let log_densities = hmm.emission_log_densities(x)?;
-    let (frames, states) = log_densities.shape();
-    let log_transmat = hmm.transmat().map(f64::ln);
-    let mut log_alpha: Vec<f64> = hmm.startprob().iter().map(|p| p.ln()).collect();
-    let mut terms = vec![0.0; states];
-    let mut next = vec![0.0; states];
-    let mut out = Vec::with_capacity(frames);
-    for t in 0..frames {
-        if t > 0 {
-            for (j, slot) in next.iter_mut().enumerate() {
-                for (i, term) in terms.iter_mut().enumerate() {
-                    *term = log_alpha[i] + log_transmat[(i, j)];
-                }
-                *slot = logsumexp(&terms);
-            }
-            log_alpha.copy_from_slice(&next);
-        }
-        for (j, a) in log_alpha.iter_mut().enumerate() {
-            *a += log_densities[(t, j)];
-        }
-        let total = logsumexp(&log_alpha);
-        out.push(total);
-        if total.is_finite() {
-            log_alpha.iter_mut().for_each(|a| *a -= total);
-        }
-    }
-    Ok(out)
+    Ok(conditional_log_likelihoods(
+        &log_densities,
+        hmm.startprob(),
+        hmm.transmat(),
+    ))
 }
 
 #[cfg(test)]

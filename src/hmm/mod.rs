@@ -28,6 +28,7 @@ mod sample;
 mod stats;
 mod topology;
 mod viterbi;
+mod weighted;
 
 pub use conditional::frame_log_likelihoods;
 pub use covariance::{Covariance, CovarianceKind};
@@ -42,6 +43,7 @@ pub use report::{
 pub use sample::Sample;
 pub use topology::Topology;
 pub use viterbi::Viterbi;
+pub use weighted::{conditional_log_likelihoods, weighted_emission_log_densities};
 
 /// Oracles and kernels exposed for tests and benchmarks.
 pub mod kernels {

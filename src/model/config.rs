@@ -30,6 +30,15 @@ pub struct TrainConfig {
     pub min_scale_deg: f64,
     /// HMM variance floor as a fraction of the global variance. Default 0.01.
     pub variance_floor: f64,
+    /// Reduce the normalised features to this many principal components (the residual is scored
+    /// as isotropic noise). Default none.
+    #[serde(default)]
+    pub pca_components: Option<usize>,
+    /// Weigh each joint angle's log density by its spread over the training walks (large, informative
+    /// motions such as hip and knee flexion count more than near-constant channels). Diagonal or
+    /// spherical covariance only. Default off.
+    #[serde(default)]
+    pub joint_weighting: bool,
 }
 
 impl Default for TrainConfig {
@@ -46,6 +55,8 @@ impl Default for TrainConfig {
             scaling: Scaling::PerChannel,
             min_scale_deg: 1.0,
             variance_floor: 0.01,
+            pca_components: None,
+            joint_weighting: false,
         }
     }
 }

@@ -2,11 +2,11 @@
 
 use super::config::TrainConfig;
 use super::error::ModelError;
-use crate::features::{FeatureLayout, Normalisation, extract_features};
-use crate::hmm::frame_log_likelihoods;
+use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::hmm::{conditional_log_likelihoods, weighted_emission_log_densities};
 use crate::hmm::{FitReport, GaussianHmm};
 use crate::mocap::Motion;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 /// Version of the model file format this build writes and reads.
@@ -41,6 +41,10 @@ pub struct SubjectModel {
     pub layout: FeatureLayout,
     /// Transform from raw joint angles to the HMM's features.
     pub normalisation: Normalisation,
+    /// Optional PCA reduction after normalisation.
+    pub projection: Option<Projection>,
+    /// Optional per-feature stream weights (joint weighting).
+    pub weights: Option<DVector<f64>>,
     /// The gait HMM.
     pub hmm: GaussianHmm,
     /// Settings it was trained with.
@@ -73,8 +77,9 @@ impl SubjectModel {
         })
     }
 
-    /// Scores raw features (rows = frames in this model's layout).
-    pub fn score_features(&self, raw: &DMatrix<f64>) -> Result<ModelScore, ModelError> {
+    /// Raw features to the HMM's feature space, with each frame's residual log density when a
+    /// projection discards dimensions.
+    pub fn to_model_space(&self, raw: &DMatrix<f64>) -> Result<(DMatrix<f64>, Vec<f64>), ModelError> {
         let z = self
             .normalisation
             .apply(raw)
@@ -82,30 +87,59 @@ impl SubjectModel {
                 walk: "probe".into(),
                 source,
             })?;
+        Ok(match &self.projection {
+            Some(projection) => {
+                let residual = projection.residual_log_densities(&z);
+                (projection.project(&z), residual)
+            }
+            None => {
+                let frames = z.nrows();
+                (z, vec![0.0; frames])
+            }
+        })
+    }
+
+    /// The HMM's feature space back to raw joint angles (rows = frames).
+    pub fn from_model_space(&self, y: &DMatrix<f64>) -> Result<DMatrix<f64>, ModelError> {
+        let z = match &self.projection {
+            Some(projection) => projection.reconstruct(y),
+            None => y.clone(),
+        };
+        self.normalisation
+            .invert(&z)
+            .map_err(|source| ModelError::Features {
+                walk: "generated".into(),
+                source,
+            })
+    }
+
+    /// Per-frame conditional log-likelihoods `log p(x_t | x_<t)` of raw features, on the raw-angle
+    /// scale (weighted by joint when the model has weights).
+    pub fn frame_log_likelihoods(&self, raw: &DMatrix<f64>) -> Result<Vec<f64>, ModelError> {
+        let (y, residual) = self.to_model_space(raw)?;
+        let log_densities = match &self.weights {
+            Some(weights) => weighted_emission_log_densities(&self.hmm, &y, weights)?,
+            None => self.hmm.emission_log_densities(&y)?,
+        };
+        let jacobian = self.normalisation.log_jacobian_per_frame();
+        Ok(
+            conditional_log_likelihoods(&log_densities, self.hmm.startprob(), self.hmm.transmat())
+                .into_iter()
+                .zip(residual)
+                .map(|(value, residual)| value + residual + jacobian)
+                .collect(),
+        )
+    }
+
+    /// Scores raw features (rows = frames in this model's layout).
+    pub fn score_features(&self, raw: &DMatrix<f64>) -> Result<ModelScore, ModelError> {
         let frames = raw.nrows();
-        let log_likelihood = self.hmm.log_likelihood(&z)?
-            + frames as f64 * self.normalisation.log_jacobian_per_frame();
+        let log_likelihood: f64 = self.frame_log_likelihoods(raw)?.iter().sum();
         Ok(ModelScore {
             log_likelihood,
             log_likelihood_per_frame: log_likelihood / frames.max(1) as f64,
             frames,
         })
-    }
-
-    /// Per-frame conditional log-likelihoods of raw features, on the raw-angle scale.
-    pub fn frame_log_likelihoods(&self, raw: &DMatrix<f64>) -> Result<Vec<f64>, ModelError> {
-        let z = self
-            .normalisation
-            .apply(raw)
-            .map_err(|source| ModelError::Features {
-                walk: "probe".into(),
-                source,
-            })?;
-        let jacobian = self.normalisation.log_jacobian_per_frame();
-        Ok(frame_log_likelihoods(&self.hmm, &z)?
-            .into_iter()
-            .map(|value| value + jacobian)
-            .collect())
     }
 
     /// The normalised score of a walk from its per-frame log-likelihoods: how much worse than the

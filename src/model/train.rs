@@ -5,8 +5,8 @@ use super::error::ModelError;
 use super::subject_model::{
     Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary, median,
 };
-use crate::features::{FeatureLayout, Normalisation, extract_features};
-use crate::hmm::fit;
+use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::hmm::{CovarianceKind, fit};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
 
@@ -74,12 +74,44 @@ pub fn train_from_features(
             walk: names.first().cloned().unwrap_or_default(),
             source,
         })?;
-    let (hmm, fit_report) = fit(&normalised, &config.fit_options())?;
+    let projection = match config.pca_components {
+        Some(k) => {
+            let refs: Vec<&DMatrix<f64>> = normalised.iter().collect();
+            Some(Projection::fit(&refs, k).map_err(|source| ModelError::Features {
+                walk: names.first().cloned().unwrap_or_default(),
+                source,
+            })?)
+        }
+        None => None,
+    };
+    let reduced: Vec<DMatrix<f64>> = match &projection {
+        Some(p) => normalised.iter().map(|z| p.project(z)).collect(),
+        None => normalised,
+    };
+    let weights = if config.joint_weighting {
+        if matches!(config.covariance, CovarianceKind::Full | CovarianceKind::Ppca { .. }) {
+            return Err(ModelError::Invalid(
+                "joint weighting needs diagonal or spherical covariance".into(),
+            ));
+        }
+        if projection.is_some() {
+            return Err(ModelError::Invalid(
+                "joint weighting applies to joint angles, not to PCA components".into(),
+            ));
+        }
+        let scale = &normalisation.scale;
+        Some(scale / (scale.sum() / scale.len() as f64))
+    } else {
+        None
+    };
+    let (hmm, fit_report) = fit(&reduced, &config.fit_options())?;
     let mut model = SubjectModel {
         format_version: MODEL_FORMAT_VERSION,
         subject: subject.to_string(),
         layout,
         normalisation,
+        projection,
+        weights,
         hmm,
         config: config.clone(),
         fit_report,
