@@ -1,7 +1,7 @@
 //! AMC reader: text to a [`Motion`] checked against its [`Skeleton`].
 
 use super::error::{ParseError, ParseErrorKind};
-use super::lines::{LineReader, parse_number, truncate_for_message};
+use super::lines::{COMMENT_LINE_OVERHEAD, LineReader, parse_number, truncate_for_message};
 use super::motion::{Motion, MotionLayout, ReadWarning};
 use super::options::ReadOptions;
 use super::skeleton::{AngleUnit, Skeleton};
@@ -38,6 +38,7 @@ struct AmcParser<'a> {
     first_order: Vec<usize>,
     values: Vec<f64>,
     comments: Vec<String>,
+    comment_bytes: usize,
     fully_specified: bool,
     angle_unit: Option<AngleUnit>,
     first_frame: Option<u64>,
@@ -67,6 +68,7 @@ impl<'a> AmcParser<'a> {
             first_order: Vec::with_capacity(segments),
             values: Vec::new(),
             comments: Vec::new(),
+            comment_bytes: 0,
             fully_specified: false,
             angle_unit: None,
             first_frame: None,
@@ -79,16 +81,27 @@ impl<'a> AmcParser<'a> {
 
     fn run<R: BufRead>(mut self, mut lines: LineReader<R>) -> Result<Motion, ParseError> {
         while let Some((number, line)) = lines.next_text_line()? {
-            if let Some(error) = self.short_line.take() {
-                return Err(error);
-            }
             let trimmed = line.trim_ascii_start();
             if trimmed.is_empty() {
                 continue;
             }
+            // A broken bone line is forgiven only when it is the last line of the input.
+            if let Some(error) = self.short_line.take() {
+                return Err(error);
+            }
             if let Some(comment) = trimmed.strip_prefix('#') {
                 if self.first_frame.is_none() {
-                    self.comments.push(comment.trim_end().to_string());
+                    let comment = comment.trim_end();
+                    self.comment_bytes += comment.len() + COMMENT_LINE_OVERHEAD;
+                    if self.comment_bytes > self.options.max_comment_bytes {
+                        return Err(ParseError::at_line(
+                            number,
+                            ParseErrorKind::CommentsTooLarge {
+                                limit: self.options.max_comment_bytes,
+                            },
+                        ));
+                    }
+                    self.comments.push(comment.to_string());
                 }
                 continue;
             }
@@ -97,11 +110,19 @@ impl<'a> AmcParser<'a> {
                 self.header(trimmed.trim_end(), number, column)?;
                 continue;
             }
-            if trimmed.as_bytes()[0].is_ascii_digit() {
+            if trimmed.as_bytes()[0].is_ascii_digit() && !self.starts_with_bone_name(trimmed) {
                 self.frame_line(trimmed.trim_end(), number, column)?;
                 continue;
             }
-            self.bone_line(line, number)?;
+            if let Err(error) = self.bone_line(line, number) {
+                if !(self.options.drop_incomplete_last_frame
+                    && self.frames_done > 0
+                    && may_be_truncation(&error.kind))
+                {
+                    return Err(error);
+                }
+                self.short_line = Some(error);
+            }
         }
         self.finish(lines.line_number())
     }
@@ -151,7 +172,12 @@ impl<'a> AmcParser<'a> {
         })?;
         if let Some(open) = self.frame.take() {
             self.close_frame(&open)?;
-            let expected = open.number + 1;
+            let Some(expected) = open.number.checked_add(1) else {
+                return Err(error(ParseErrorKind::Unexpected {
+                    expected: "the end of input after the largest frame number".into(),
+                    found: truncate_for_message(text),
+                }));
+            };
             if number != expected {
                 return Err(error(ParseErrorKind::FrameNotContiguous {
                     previous: open.number,
@@ -236,13 +262,10 @@ impl<'a> AmcParser<'a> {
             found += 1;
         }
         if found != expected {
-            let error = ParseError::at_line(number, wrong_count(name, expected, found))
-                .with_column(column_of(name));
-            if self.options.drop_incomplete_last_frame {
-                self.short_line = Some(error);
-            } else {
-                return Err(error);
-            }
+            return Err(
+                ParseError::at_line(number, wrong_count(name, expected, found))
+                    .with_column(column_of(name)),
+            );
         }
         if self.frames_done == 0 {
             self.first_order.push(segment);
@@ -251,6 +274,12 @@ impl<'a> AmcParser<'a> {
             open.filled += 1;
         }
         Ok(())
+    }
+
+    /// Whether a line that starts with a digit is a bone line (a bone may be called `1st`).
+    fn starts_with_bone_name(&self, trimmed: &str) -> bool {
+        let name = trimmed.split_ascii_whitespace().next().unwrap_or_default();
+        self.by_name.contains_key(name)
     }
 
     /// Looks the bone up, trying first the one that stood at this place in the first frame.
@@ -298,23 +327,24 @@ impl<'a> AmcParser<'a> {
             } else if self.options.drop_incomplete_last_frame {
                 let width = self.layout.width();
                 self.values.truncate(self.values.len() - width);
-                let what = short_line.map_or_else(
-                    || format!("missing {}", self.missing_bones()),
-                    |error| error.kind.to_string(),
-                );
+                // The warning names the line a strict read would have failed on.
+                let (line, what) = match short_line {
+                    Some(error) => (error.line, error.kind.to_string()),
+                    None => (open.line, format!("missing {}", self.missing_bones())),
+                };
                 self.warnings.push(ReadWarning {
-                    line: open.line,
-                    message: format!("dropped incomplete last frame {} ({what})", open.number),
+                    line,
+                    message: format!(
+                        "dropped incomplete last frame {} begun on line {}: {what}",
+                        open.number, open.line
+                    ),
                 });
             } else {
                 self.close_frame(&open)?;
             }
         }
         if self.frames_done == 0 {
-            return Err(ParseError::at_line(
-                last_line.max(1),
-                ParseErrorKind::NoFrames,
-            ));
+            return Err(ParseError::at_line(last_line, ParseErrorKind::NoFrames));
         }
         let angle_unit = self.angle_unit.unwrap_or(self.skeleton.units.angle);
         let mut layout = self.layout;
@@ -327,11 +357,23 @@ impl<'a> AmcParser<'a> {
             self.first_frame.unwrap_or(1),
             self.values,
         )
-        .ok_or_else(|| ParseError::at_line(last_line.max(1), ParseErrorKind::NoFrames))?;
+        .ok_or_else(|| ParseError::at_line(last_line, ParseErrorKind::NoFrames))?;
         motion.comments = self.comments;
         motion.fully_specified = self.fully_specified;
         motion.warnings = self.warnings;
         Ok(motion)
+    }
+}
+
+/// Whether a bone-line error could come from the input stopping in the middle of that line:
+/// too few values, a number cut short (`-`, `1e`) or a bone name cut short.
+fn may_be_truncation(kind: &ParseErrorKind) -> bool {
+    match kind {
+        ParseErrorKind::WrongCount {
+            expected, found, ..
+        } => found < expected,
+        ParseErrorKind::ExpectedNumber { .. } | ParseErrorKind::UnknownBone { .. } => true,
+        _ => false,
     }
 }
 

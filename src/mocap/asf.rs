@@ -1,7 +1,7 @@
 //! ASF reader: text to a validated [`Skeleton`], every error with its line and column.
 
 use super::error::{ParseError, ParseErrorKind};
-use super::lines::{LineReader, parse_number, tokens, truncate_for_message};
+use super::lines::{COMMENT_LINE_OVERHEAD, LineReader, parse_number, tokens, truncate_for_message};
 use super::options::ReadOptions;
 use super::skeleton::{AngleUnit, AxisOrder, Bone, Dof, Root, Skeleton, Units};
 use std::collections::HashMap;
@@ -59,6 +59,7 @@ struct AsfParser {
     name: Option<String>,
     units: Units,
     documentation: Vec<String>,
+    documentation_bytes: usize,
     root_order: Option<Vec<Dof>>,
     root_axis: Option<AxisOrder>,
     root_position: [f64; 3],
@@ -69,6 +70,8 @@ struct AsfParser {
     hierarchy_closed: bool,
     hierarchy_line: usize,
     parent_of: HashMap<usize, (Option<usize>, usize)>,
+    /// Bone index by name, so that lookups stay linear in the number of bones.
+    bone_by_name: HashMap<String, usize>,
 }
 
 impl Default for Section {
@@ -80,6 +83,7 @@ impl Default for Section {
 impl AsfParser {
     fn run<R: BufRead>(mut self, mut lines: LineReader<R>) -> Result<Skeleton, ParseError> {
         let mut section = Section::None;
+        let max_comment_bytes = lines.max_comment_bytes();
         while let Some((number, line)) = lines.next_text_line()? {
             let trimmed = line.trim();
             if trimmed.is_empty() || trimmed.starts_with('#') {
@@ -107,7 +111,18 @@ impl AsfParser {
                     ));
                 }
                 Section::Units => self.units_line(&toks).map_err(|(k, c)| located(k, c))?,
-                Section::Documentation => self.documentation.push(trimmed.to_string()),
+                Section::Documentation => {
+                    self.documentation_bytes += trimmed.len() + COMMENT_LINE_OVERHEAD;
+                    if self.documentation_bytes > max_comment_bytes {
+                        return Err(ParseError::at_line(
+                            number,
+                            ParseErrorKind::CommentsTooLarge {
+                                limit: max_comment_bytes,
+                            },
+                        ));
+                    }
+                    self.documentation.push(trimmed.to_string());
+                }
                 Section::Root => self.root_line(&toks).map_err(|(k, c)| located(k, c))?,
                 Section::BoneData if self.draft.is_some() && first.eq_ignore_ascii_case("end") => {
                     let draft = self.draft.take().unwrap_or_default();
@@ -285,7 +300,8 @@ impl AsfParser {
                 column,
             ));
         };
-        if key.starts_with('(') {
+        // A `(` line, or any line while a pair is open, continues `limits`: pairs may span lines.
+        if key.starts_with('(') || draft.limits_open.is_some_and(|cursor| cursor.inside) {
             let Some(cursor) = draft.limits_open.as_mut() else {
                 return Err((
                     ParseErrorKind::BadLimits {
@@ -427,7 +443,7 @@ impl AsfParser {
         let direction = draft.direction.ok_or_else(|| missing("direction"))?;
         let length = draft.length.ok_or_else(|| missing("length"))?;
         let (axis, axis_order) = draft.axis.unwrap_or(([0.0; 3], AxisOrder::XYZ));
-        if self.bones.iter().any(|bone| bone.name == name) || name.eq_ignore_ascii_case("root") {
+        if self.bone_by_name.contains_key(&name) || name.eq_ignore_ascii_case("root") {
             return Err(
                 ParseError::at_line(name_line, ParseErrorKind::DuplicateBone { name })
                     .with_column(name_column),
@@ -452,6 +468,7 @@ impl AsfParser {
                 },
             ));
         }
+        self.bone_by_name.insert(name.clone(), self.bones.len());
         self.bones.push(Bone {
             id: draft.id,
             name,
@@ -545,9 +562,9 @@ impl AsfParser {
         if name.eq_ignore_ascii_case("root") {
             return Ok(None);
         }
-        self.bones
-            .iter()
-            .position(|bone| bone.name == name)
+        self.bone_by_name
+            .get(name)
+            .copied()
             .map(Some)
             .ok_or_else(|| {
                 (
@@ -560,7 +577,7 @@ impl AsfParser {
     }
 
     fn finish(mut self, last_line: usize) -> Result<Skeleton, ParseError> {
-        let at_end = |kind| ParseError::at_line(last_line.max(1), kind);
+        let at_end = |kind| ParseError::at_line(last_line, kind);
         if let Some(draft) = &self.draft {
             return Err(at_end(ParseErrorKind::Unexpected {
                 expected: format!("`end` of the bone block begun on line {}", draft.begin_line),
@@ -640,17 +657,16 @@ impl AsfParser {
 fn topological_order(bones: &[Bone]) -> Result<Vec<usize>, usize> {
     let mut order = Vec::with_capacity(bones.len());
     let mut placed = vec![false; bones.len()];
-    let mut frontier: Vec<usize> = Vec::new();
-    let children = |parent: Option<usize>| -> Vec<usize> {
-        (0..bones.len())
-            .filter(|&i| bones[i].parent == parent)
-            .collect()
-    };
-    frontier.extend(children(None).into_iter().rev());
+    // children[0] lists the root's children, children[i + 1] those of bone i.
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); bones.len() + 1];
+    for (index, bone) in bones.iter().enumerate() {
+        children[bone.parent.map_or(0, |parent| parent + 1)].push(index);
+    }
+    let mut frontier: Vec<usize> = children[0].iter().rev().copied().collect();
     while let Some(bone) = frontier.pop() {
         placed[bone] = true;
         order.push(bone);
-        frontier.extend(children(Some(bone)).into_iter().rev());
+        frontier.extend(children[bone + 1].iter().rev());
     }
     match placed.iter().position(|&done| !done) {
         Some(unreached) => Err(unreached),

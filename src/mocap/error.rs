@@ -8,7 +8,7 @@ pub enum ParseErrorKind {
     /// The input could not be read.
     #[error("read failed: {0}")]
     Io(String),
-    /// The bytes of a line are not UTF-8.
+    /// The bytes of a line are not UTF-8 (the column is that of the first bad byte).
     #[error("line is not valid UTF-8 text")]
     InvalidUtf8,
     /// A line is longer than the reader allows.
@@ -17,6 +17,9 @@ pub enum ParseErrorKind {
     /// The input is larger than the reader allows.
     #[error("input is larger than the limit of {limit} bytes")]
     InputTooLarge { limit: u64 },
+    /// Header comments are larger than the reader allows.
+    #[error("header comments are larger than the limit of {limit} bytes")]
+    CommentsTooLarge { limit: usize },
     /// The motion has more frames than the reader allows.
     #[error("more than the limit of {limit} frames")]
     TooManyFrames { limit: usize },
@@ -109,6 +112,7 @@ impl ParseErrorKind {
             ParseErrorKind::LineTooLong { .. } => "line-too-long",
             ParseErrorKind::InputTooLarge { .. } => "input-too-large",
             ParseErrorKind::TooManyFrames { .. } => "too-many-frames",
+            ParseErrorKind::CommentsTooLarge { .. } => "comments-too-large",
             ParseErrorKind::UnknownKeyword { .. } => "unknown-keyword",
             ParseErrorKind::DuplicateKeyword { .. } => "duplicate-keyword",
             ParseErrorKind::MissingSection { .. } => "missing-section",

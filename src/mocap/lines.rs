@@ -4,6 +4,10 @@ use super::error::{ParseError, ParseErrorKind};
 use super::options::ReadOptions;
 use std::io::{BufRead, Read};
 
+/// Bookkeeping bytes charged per kept comment line against [`ReadOptions::max_comment_bytes`],
+/// so that many empty comment lines cannot use unbounded memory either.
+pub(crate) const COMMENT_LINE_OVERHEAD: usize = std::mem::size_of::<String>();
+
 /// Reads lines from a [`BufRead`] into one reused buffer, never holding more than one line.
 pub(crate) struct LineReader<R> {
     reader: R,
@@ -12,6 +16,7 @@ pub(crate) struct LineReader<R> {
     bytes_read: u64,
     max_line_bytes: usize,
     max_input_bytes: u64,
+    max_comment_bytes: usize,
 }
 
 impl<R: BufRead> LineReader<R> {
@@ -23,12 +28,18 @@ impl<R: BufRead> LineReader<R> {
             bytes_read: 0,
             max_line_bytes: options.max_line_bytes,
             max_input_bytes: options.max_input_bytes,
+            max_comment_bytes: options.max_comment_bytes,
         }
     }
 
     /// The number of the line last returned (1-based).
     pub(crate) fn line_number(&self) -> usize {
         self.line_number
+    }
+
+    /// [`ReadOptions::max_comment_bytes`] of the options this reader was made with.
+    pub(crate) fn max_comment_bytes(&self) -> usize {
+        self.max_comment_bytes
     }
 
     /// The next line as bytes without its `\n` or `\r\n`, or `None` at the end of input.
@@ -78,7 +89,10 @@ impl<R: BufRead> LineReader<R> {
             None => Ok(None),
             Some((number, bytes)) => std::str::from_utf8(bytes)
                 .map(|text| Some((number, text)))
-                .map_err(|_| ParseError::at_line(number, ParseErrorKind::InvalidUtf8)),
+                .map_err(|error| {
+                    ParseError::at_line(number, ParseErrorKind::InvalidUtf8)
+                        .with_column(error.valid_up_to() + 1)
+                }),
         }
     }
 }

@@ -12,6 +12,9 @@ pub struct ReadOptions {
     pub max_line_bytes: usize,
     /// Most frames in one motion. Default 1,000,000 (over 2 hours at 120 Hz).
     pub max_frames: usize,
+    /// Most bytes of header comments kept (AMC `#` lines before the first frame, ASF
+    /// `:documentation` lines), counting 24 bytes of bookkeeping per line. Default 1 MiB.
+    pub max_comment_bytes: usize,
     /// Drop a last frame that stops in the middle, with a warning, instead of failing. Default false.
     pub drop_incomplete_last_frame: bool,
 }
@@ -22,6 +25,7 @@ impl Default for ReadOptions {
             max_input_bytes: 256 * 1024 * 1024,
             max_line_bytes: 64 * 1024,
             max_frames: 1_000_000,
+            max_comment_bytes: 1024 * 1024,
             drop_incomplete_last_frame: false,
         }
     }
@@ -43,6 +47,12 @@ impl ReadOptions {
     /// Sets [`ReadOptions::max_frames`].
     pub fn max_frames(mut self, frames: usize) -> Self {
         self.max_frames = frames;
+        self
+    }
+
+    /// Sets [`ReadOptions::max_comment_bytes`].
+    pub fn max_comment_bytes(mut self, bytes: usize) -> Self {
+        self.max_comment_bytes = bytes;
         self
     }
 
