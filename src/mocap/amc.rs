@@ -1,7 +1,10 @@
 //! AMC reader: text to a [`Motion`] checked against its [`Skeleton`].
 
 use super::error::{ParseError, ParseErrorKind};
-use super::lines::{COMMENT_LINE_OVERHEAD, LineReader, parse_number, truncate_for_message};
+use super::lines::{
+    ByteTokens, COMMENT_LINE_OVERHEAD, Line, LineReader, as_text, parse_number_bytes,
+    truncate_for_message,
+};
 use super::motion::{Motion, MotionLayout, ReadWarning};
 use super::options::ReadOptions;
 use super::skeleton::{AngleUnit, Skeleton};
@@ -33,7 +36,7 @@ struct AmcParser<'a> {
     skeleton: &'a Skeleton,
     options: &'a ReadOptions,
     layout: MotionLayout,
-    by_name: HashMap<&'a str, usize>,
+    by_name: HashMap<&'a [u8], usize>,
     seen_in_frame: Vec<bool>,
     first_order: Vec<usize>,
     values: Vec<f64>,
@@ -56,7 +59,7 @@ impl<'a> AmcParser<'a> {
             .segments
             .iter()
             .enumerate()
-            .map(|(index, segment)| (skeleton.segment_name(segment.segment), index))
+            .map(|(index, segment)| (skeleton.segment_name(segment.segment).as_bytes(), index))
             .collect();
         let segments = layout.segments.len();
         AmcParser {
@@ -80,7 +83,17 @@ impl<'a> AmcParser<'a> {
     }
 
     fn run<R: BufRead>(mut self, mut lines: LineReader<R>) -> Result<Motion, ParseError> {
-        while let Some((number, line)) = lines.next_text_line()? {
+        while let Some(Line {
+            number,
+            bytes: line,
+            ascii,
+        }) = lines.next_line()?
+        {
+            // Bone lines are read as bytes; a line with non-ASCII bytes must still be UTF-8.
+            if !ascii && let Err(error) = std::str::from_utf8(line) {
+                return Err(ParseError::at_line(number, ParseErrorKind::InvalidUtf8)
+                    .with_column(error.valid_up_to() + 1));
+            }
             let trimmed = line.trim_ascii_start();
             if trimmed.is_empty() {
                 continue;
@@ -89,9 +102,9 @@ impl<'a> AmcParser<'a> {
             if let Some(error) = self.short_line.take() {
                 return Err(error);
             }
-            if let Some(comment) = trimmed.strip_prefix('#') {
+            if let Some(comment) = trimmed.strip_prefix(b"#") {
                 if self.first_frame.is_none() {
-                    let comment = comment.trim_end();
+                    let comment = as_text(comment).trim_end();
                     self.comment_bytes += comment.len() + COMMENT_LINE_OVERHEAD;
                     if self.comment_bytes > self.options.max_comment_bytes {
                         return Err(ParseError::at_line(
@@ -106,12 +119,12 @@ impl<'a> AmcParser<'a> {
                 continue;
             }
             let column = line.len() - trimmed.len() + 1;
-            if trimmed.starts_with(':') {
-                self.header(trimmed.trim_end(), number, column)?;
+            if trimmed.starts_with(b":") {
+                self.header(as_text(trimmed).trim_end(), number, column)?;
                 continue;
             }
-            if trimmed.as_bytes()[0].is_ascii_digit() && !self.starts_with_bone_name(trimmed) {
-                self.frame_line(trimmed.trim_end(), number, column)?;
+            if trimmed[0].is_ascii_digit() && !self.starts_with_bone_name(trimmed) {
+                self.frame_line(as_text(trimmed).trim_end(), number, column)?;
                 continue;
             }
             if let Err(error) = self.bone_line(line, number) {
@@ -204,25 +217,24 @@ impl<'a> AmcParser<'a> {
         Ok(())
     }
 
-    fn bone_line(&mut self, line: &str, number: usize) -> Result<(), ParseError> {
-        let base = line.as_ptr() as usize;
-        let column_of = |token: &str| token.as_ptr() as usize - base + 1;
-        let mut tokens = line.split_ascii_whitespace();
-        let name = tokens.next().unwrap_or_default();
-        let at =
-            |kind, token: &str| ParseError::at_line(number, kind).with_column(column_of(token));
+    /// Reads `name value...` into the open frame; `line` is checked UTF-8 with a token.
+    fn bone_line(&mut self, line: &[u8], number: usize) -> Result<(), ParseError> {
+        let mut tokens = ByteTokens::new(line);
+        let (name_at, name_bytes) = tokens.next().unwrap_or((0, b""));
+        let at = |kind, offset: usize| ParseError::at_line(number, kind).with_column(offset + 1);
         let Some(open) = self.frame.as_ref() else {
             return Err(at(
                 ParseErrorKind::Unexpected {
                     expected: "a frame number before the first bone line".into(),
-                    found: truncate_for_message(name),
+                    found: truncate_for_message(as_text(name_bytes)),
                 },
-                name,
+                name_at,
             ));
         };
         let frame_number = open.number;
         let position = open.filled;
-        let segment = self.find_segment(name, position).ok_or_else(|| {
+        let segment = self.find_segment(name_bytes, position).ok_or_else(|| {
+            let name = as_text(name_bytes);
             let kind = match self.skeleton.bone_index(name) {
                 Some(_) => ParseErrorKind::BoneWithoutDofs {
                     bone: name.to_string(),
@@ -232,40 +244,36 @@ impl<'a> AmcParser<'a> {
                     name: truncate_for_message(name),
                 },
             };
-            at(kind, name)
+            at(kind, name_at)
         })?;
+        let channels = &self.layout.segments[segment];
+        let name = channels.name.as_str();
         if std::mem::replace(&mut self.seen_in_frame[segment], true) {
             return Err(at(
                 ParseErrorKind::BoneRepeated {
                     bone: name.to_string(),
                     frame: frame_number,
                 },
-                name,
+                name_at,
             ));
         }
-        let channels = &self.layout.segments[segment];
         let expected = channels.dofs.len();
         let row_start = self.values.len() - self.layout.width() + channels.offset;
         let mut found = 0;
-        for token in tokens {
-            if found == expected {
-                return Err(at(
-                    wrong_count(name, expected, found + 1 + line_rest(line, token)),
-                    token,
-                ));
-            }
-            let value = parse_number(token, || {
+        let row = &mut self.values[row_start..row_start + expected];
+        while let Some((offset, token)) = tokens.next() {
+            let Some(slot) = row.get_mut(found) else {
+                let found = found + 1 + tokens.count();
+                return Err(at(wrong_count(name, expected, found), offset));
+            };
+            *slot = parse_number_bytes(token, || {
                 format!("`{}` {}", name, channels.dofs[found].as_str())
             })
-            .map_err(|kind| at(kind, token))?;
-            self.values[row_start + found] = value;
+            .map_err(|kind| at(kind, offset))?;
             found += 1;
         }
         if found != expected {
-            return Err(
-                ParseError::at_line(number, wrong_count(name, expected, found))
-                    .with_column(column_of(name)),
-            );
+            return Err(at(wrong_count(name, expected, found), name_at));
         }
         if self.frames_done == 0 {
             self.first_order.push(segment);
@@ -277,15 +285,15 @@ impl<'a> AmcParser<'a> {
     }
 
     /// Whether a line that starts with a digit is a bone line (a bone may be called `1st`).
-    fn starts_with_bone_name(&self, trimmed: &str) -> bool {
-        let name = trimmed.split_ascii_whitespace().next().unwrap_or_default();
+    fn starts_with_bone_name(&self, trimmed: &[u8]) -> bool {
+        let name = ByteTokens::new(trimmed).next().map_or(&b""[..], |(_, t)| t);
         self.by_name.contains_key(name)
     }
 
     /// Looks the bone up, trying first the one that stood at this place in the first frame.
-    fn find_segment(&self, name: &str, position: usize) -> Option<usize> {
+    fn find_segment(&self, name: &[u8], position: usize) -> Option<usize> {
         if let Some(&guess) = self.first_order.get(position)
-            && self.layout.segments[guess].name == name
+            && self.layout.segments[guess].name.as_bytes() == name
         {
             return Some(guess);
         }
@@ -383,10 +391,4 @@ fn wrong_count(bone: &str, expected: usize, found: usize) -> ParseErrorKind {
         expected,
         found,
     }
-}
-
-/// How many tokens follow `token` on `line`.
-fn line_rest(line: &str, token: &str) -> usize {
-    let start = token.as_ptr() as usize - line.as_ptr() as usize + token.len();
-    line[start..].split_ascii_whitespace().count()
 }

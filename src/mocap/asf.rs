@@ -17,8 +17,9 @@ pub fn parse_asf_str(text: &str) -> Result<Skeleton, ParseError> {
     parse_asf(text.as_bytes(), &ReadOptions::default())
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 enum Section {
+    #[default]
     None,
     Units,
     Documentation,
@@ -72,12 +73,6 @@ struct AsfParser {
     parent_of: HashMap<usize, (Option<usize>, usize)>,
     /// Bone index by name, so that lookups stay linear in the number of bones.
     bone_by_name: HashMap<String, usize>,
-}
-
-impl Default for Section {
-    fn default() -> Self {
-        Section::None
-    }
 }
 
 impl AsfParser {

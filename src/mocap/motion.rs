@@ -112,7 +112,7 @@ impl Motion {
         values: Vec<f64>,
     ) -> Option<Motion> {
         let width = layout.width();
-        (width > 0 && values.len() % width == 0).then(|| Motion {
+        (width > 0 && values.len().is_multiple_of(width)).then(|| Motion {
             comments: Vec::new(),
             fully_specified: true,
             angle_unit,
