@@ -257,6 +257,9 @@ impl Case {
         if error.line > 0 && !error.to_string().contains(&format!("line {}", self.line)) {
             return Err(format!("message does not name the line: {error}"));
         }
+        if error.to_string().len() > 300 {
+            return Err(format!("message is not short: {error}"));
+        }
         let (path, file_error) = self.parse_file(skeleton)?;
         let MocapError::Parse(parse_error) = &file_error else {
             return Err(format!("not a parse error: {file_error}"));
@@ -552,6 +555,24 @@ fn amc_cases() -> Vec<Case> {
         amc_case("gzip-bomb", gzip(&bomb_text), "input-too-large", line)
             .options(ReadOptions::default().max_input_bytes(limit as u64)),
     );
+
+    // A bomb of empty comment lines under the default limits: refused after 1 MiB of comments,
+    // counting 24 bytes of bookkeeping per line, long before the 256 MiB input limit.
+    let comment_bomb = b"#\n".repeat(10 * 1024 * 1024);
+    let per_line = std::mem::size_of::<String>();
+    cases.push(amc_case(
+        "gzip-comment-bomb",
+        gzip(&comment_bomb),
+        "comments-too-large",
+        1024 * 1024 / per_line + 1,
+    ));
+
+    // A huge number that overflows to infinity is reported with a short excerpt.
+    let mut doc = base.clone();
+    let line = doc.bone(14, "lradius");
+    let huge = format!("lradius 1{}", "0".repeat(5000));
+    doc.set(line, huge);
+    cases.push(amc_case("huge-number", doc.bytes(), "non-finite", line).column(9));
 
     cases
 }

@@ -146,13 +146,13 @@ impl AsfParser {
                     "`end` closing the bone block begun on line {}",
                     draft.begin_line
                 ),
-                found: keyword.to_string(),
+                found: truncate_for_message(keyword),
             });
         }
         if self.hierarchy_open && !self.hierarchy_closed {
             return Err(ParseErrorKind::Unexpected {
                 expected: "`end` closing `:hierarchy`".into(),
-                found: keyword.to_string(),
+                found: truncate_for_message(keyword),
             });
         }
         let lower = keyword.to_ascii_lowercase();
@@ -204,7 +204,7 @@ impl AsfParser {
                     return Err((
                         ParseErrorKind::Unexpected {
                             expected: "a positive length multiplier".into(),
-                            found: value.to_string(),
+                            found: truncate_for_message(value),
                         },
                         value_column,
                     ));
@@ -343,7 +343,7 @@ impl AsfParser {
                     return Err((
                         ParseErrorKind::Unexpected {
                             expected: "a bone length of at least 0".into(),
-                            found: value.to_string(),
+                            found: truncate_for_message(value),
                         },
                         c,
                     ));

@@ -238,7 +238,7 @@ pub(crate) fn parse_number(
         Ok(value) if value.is_finite() => Ok(value),
         Ok(_) => Err(ParseErrorKind::NonFinite {
             what: what(),
-            found: token.to_string(),
+            found: truncate_for_message(token),
         }),
         Err(_) => Err(ParseErrorKind::ExpectedNumber {
             what: what(),
