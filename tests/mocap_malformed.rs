@@ -542,11 +542,11 @@ fn amc_cases() -> Vec<Case> {
         base.len() + 1,
     ));
 
-    // A gzip bomb: 64 MiB of blank lines in about 64 KiB, against a 1 MiB input limit.
+    // A gzip bomb: 16 MiB of blank lines in about 16 KiB, against a 1 MiB input limit.
     let mut bomb_text = b":FULLY-SPECIFIED\n:DEGREES\n".to_vec();
     let header = bomb_text.len();
     let blank = [&[b' '; 1000][..], b"\n"].concat();
-    while bomb_text.len() < 64 * 1024 * 1024 {
+    while bomb_text.len() < 16 * 1024 * 1024 {
         bomb_text.extend_from_slice(&blank);
     }
     let limit = 1024 * 1024;
@@ -558,7 +558,7 @@ fn amc_cases() -> Vec<Case> {
 
     // A bomb of empty comment lines under the default limits: refused after 1 MiB of comments,
     // counting 24 bytes of bookkeeping per line, long before the 256 MiB input limit.
-    let comment_bomb = b"#\n".repeat(10 * 1024 * 1024);
+    let comment_bomb = b"#\n".repeat(4 * 1024 * 1024);
     let per_line = std::mem::size_of::<String>();
     cases.push(amc_case(
         "gzip-comment-bomb",
@@ -1048,6 +1048,24 @@ fn amc_header_variants_are_accepted() {
     doc.set(line, text);
     let motion = parse_amc(doc.bytes().as_slice(), &skeleton, &ReadOptions::default()).unwrap();
     assert_eq!(motion.values(), reference.values());
+}
+
+#[test]
+fn a_byte_order_mark_at_the_start_is_ignored() {
+    let skeleton = skeleton_07();
+    let bom = |text: &[u8]| [&b"\xEF\xBB\xBF"[..], text].concat();
+    let asf = parse_asf(bom(Doc::asf().bytes().as_slice()).as_slice(), &ReadOptions::default());
+    assert_eq!(asf.unwrap(), skeleton);
+    let mut doc = Doc::amc();
+    doc.lines.drain(..1);
+    let motion = parse_amc(bom(&doc.bytes()).as_slice(), &skeleton, &ReadOptions::default());
+    assert_eq!(motion.unwrap().frames(), 316);
+    // Only at the very start: elsewhere it is an unknown bone.
+    let line = doc.bone(2, "head");
+    let text = format!("\u{feff}{}", doc.text(line));
+    doc.set(line, text);
+    let error = parse_amc(doc.bytes().as_slice(), &skeleton, &ReadOptions::default()).unwrap_err();
+    assert_eq!((error.kind.code(), error.line), ("unknown-bone", line));
 }
 
 #[test]

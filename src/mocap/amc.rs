@@ -120,11 +120,11 @@ impl<'a> AmcParser<'a> {
             }
             let column = line.len() - trimmed.len() + 1;
             if trimmed.starts_with(b":") {
-                self.header(as_text(trimmed).trim_end(), number, column)?;
+                self.header(as_text(trimmed.trim_ascii_end()), number, column)?;
                 continue;
             }
             if trimmed[0].is_ascii_digit() && !self.starts_with_bone_name(trimmed) {
-                self.frame_line(as_text(trimmed).trim_end(), number, column)?;
+                self.frame_line(as_text(trimmed.trim_ascii_end()), number, column)?;
                 continue;
             }
             if let Err(error) = self.bone_line(line, number) {

@@ -121,6 +121,13 @@ impl<R: BufRead> LineReader<R> {
         if let Some(rest) = line.strip_suffix(b"\r") {
             line = rest;
         }
+        // A byte-order mark (as some Windows tools write) is not part of the first line.
+        if self.line_number == 1
+            && let Some(rest) = line.strip_prefix(b"\xEF\xBB\xBF")
+        {
+            line = rest;
+            ascii = rest.is_ascii();
+        }
         if line.len() > self.max_line_bytes {
             return Err(ParseError::at_line(
                 self.line_number,
