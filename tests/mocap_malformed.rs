@@ -981,11 +981,16 @@ fn lenient_read_drops_a_last_frame_missing_bones() {
     assert_eq!(motion.warnings.len(), 1);
     assert_eq!(motion.warnings[0].line, frame_line);
     assert!(motion.warnings[0].message.contains("`ltoes`"));
-    // A frame number with nothing after it is an incomplete frame too.
+    // A frame number with nothing after it is an incomplete frame too; the message stays short.
     let mut doc = Doc::amc();
     doc.keep_through(doc.frame(316));
     let motion = parse_amc(doc.bytes().as_slice(), &skeleton, &lenient()).unwrap();
     assert_eq!((motion.frames(), motion.warnings.len()), (315, 1));
+    assert!(
+        motion.warnings[0].message.ends_with("and 24 more"),
+        "{}",
+        motion.warnings[0].message
+    );
 }
 
 #[test]
@@ -1054,11 +1059,18 @@ fn amc_header_variants_are_accepted() {
 fn a_byte_order_mark_at_the_start_is_ignored() {
     let skeleton = skeleton_07();
     let bom = |text: &[u8]| [&b"\xEF\xBB\xBF"[..], text].concat();
-    let asf = parse_asf(bom(Doc::asf().bytes().as_slice()).as_slice(), &ReadOptions::default());
+    let asf = parse_asf(
+        bom(Doc::asf().bytes().as_slice()).as_slice(),
+        &ReadOptions::default(),
+    );
     assert_eq!(asf.unwrap(), skeleton);
     let mut doc = Doc::amc();
     doc.lines.drain(..1);
-    let motion = parse_amc(bom(&doc.bytes()).as_slice(), &skeleton, &ReadOptions::default());
+    let motion = parse_amc(
+        bom(&doc.bytes()).as_slice(),
+        &skeleton,
+        &ReadOptions::default(),
+    );
     assert_eq!(motion.unwrap().frames(), 316);
     // Only at the very start: elsewhere it is an unknown bone.
     let line = doc.bone(2, "head");

@@ -314,16 +314,27 @@ impl<'a> AmcParser<'a> {
         ))
     }
 
+    /// The bones the open frame lacks, at most five by name so that the message stays short.
     fn missing_bones(&self) -> String {
-        let names: Vec<String> = self
+        const SHOWN: usize = 5;
+        let mut missing = self
             .layout
             .segments
             .iter()
             .zip(&self.seen_in_frame)
             .filter(|(_, seen)| !**seen)
-            .map(|(segment, _)| format!("`{}`", segment.name))
+            .map(|(segment, _)| truncate_for_message(&segment.name));
+        let names: Vec<String> = missing
+            .by_ref()
+            .take(SHOWN)
+            .map(|n| format!("`{n}`"))
             .collect();
-        names.join(", ")
+        let more = missing.count();
+        let mut text = names.join(", ");
+        if more > 0 {
+            text.push_str(&format!(" and {more} more"));
+        }
+        text
     }
 
     fn finish(mut self, last_line: usize) -> Result<Motion, ParseError> {
