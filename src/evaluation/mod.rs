@@ -20,5 +20,5 @@ pub use protocols::{
 };
 pub use rates::{McNemar, Proportion};
 pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};
-pub use split::{Method, Split, SplitScores, run_split};
+pub use split::{Method, RankBy, Split, SplitScores, run_split};
 pub use verification::{OperatingPoint, Verification, operating_point};

@@ -4,7 +4,7 @@
 use super::identification::{ClosedSet, Confusion, OpenSet, ProbeScores, closed_set, confusion};
 use super::manifest::{Corpus, Manifest, combination, combinations};
 use super::rates::{McNemar, Proportion};
-use super::split::{Method, Split, SplitScores, run_split};
+use super::split::{Method, RankBy, Split, SplitScores, run_split};
 use super::verification::Verification;
 use crate::hmm::{CovarianceKind, InitMethod};
 use crate::model::TrainConfig;
@@ -23,7 +23,20 @@ pub struct Configuration {
 fn hmm(name: &str, config: TrainConfig) -> Configuration {
     Configuration {
         name: name.into(),
-        method: Method::Hmm(config),
+        method: Method::Hmm {
+            config,
+            rank_by: RankBy::NormalisedScore,
+        },
+    }
+}
+
+fn paper_hmm(name: &str, config: TrainConfig) -> Configuration {
+    Configuration {
+        name: name.into(),
+        method: Method::Hmm {
+            config,
+            rank_by: RankBy::LogLikelihood,
+        },
     }
 }
 
@@ -56,6 +69,7 @@ pub fn our_configurations() -> Vec<Configuration> {
     };
     vec![
         hmm("default (diag, 4 states)", base.clone()),
+        paper_hmm("default, ranked by likelihood", base.clone()),
         hmm(
             "spherical",
             with(&|c| c.covariance = CovarianceKind::Spherical),
@@ -229,10 +243,7 @@ pub fn evaluate(
         main_split_results.push(summarise_main(manifest, configuration, &scores, &subjects));
     }
 
-    let cv_configurations: Vec<&Configuration> = configurations
-        .iter()
-        .filter(|c| c.name == default_name || c.name.starts_with("paper") || c.name == "DTW 1-NN")
-        .collect();
+    let cv_configurations: Vec<&Configuration> = configurations.iter().collect();
     let splits = cross_validation_splits(manifest, options.max_splits);
     let mut cross_validation = Vec::new();
     for configuration in &cv_configurations {
@@ -371,7 +382,7 @@ fn summarise_main(
             probes.len(),
         )
     };
-    let is_hmm = matches!(configuration.method, Method::Hmm(_));
+    let is_hmm = matches!(configuration.method, Method::Hmm { .. });
     let decided = |probe: &ProbeScores| -> Option<String> {
         let ranked = scores.ranking.iter().find(|r| r.probe == probe.probe)?;
         let (top, _) = ranked.top()?;

@@ -10,11 +10,26 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+/// Which HMM score ranks the candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RankBy {
+    /// Total log-likelihood per frame: the paper's maximum-likelihood rule.
+    LogLikelihood,
+    /// The normalised median-frame score that identification uses.
+    NormalisedScore,
+}
+
 /// A recogniser under evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Method {
     /// One HMM per subject, trained with these settings.
-    Hmm(TrainConfig),
+    Hmm {
+        /// Training settings.
+        config: TrainConfig,
+        /// Ranking rule.
+        rank_by: RankBy,
+    },
     /// 1-nearest-neighbour dynamic time warping on the joint angles (band as a fraction of length).
     Dtw {
         /// Sakoe–Chiba band.
@@ -34,7 +49,7 @@ pub struct Split {
 /// Scores of every probe against every gallery subject, two ways.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SplitScores {
-    /// Scores used to rank (HMM: per-frame log-likelihood; DTW: minus the distance).
+    /// Scores used to rank (HMM: as the method's `rank_by` says; DTW: minus the distance).
     pub ranking: Vec<ProbeScores>,
     /// Scores used to decide (HMM: normalised score; DTW: minus the distance).
     pub decision: Vec<ProbeScores>,
@@ -52,7 +67,7 @@ pub fn run_split(
     tick: &(dyn Fn() + Sync),
 ) -> Result<SplitScores, String> {
     match method {
-        Method::Hmm(config) => run_hmm(corpus, split, config, tick),
+        Method::Hmm { config, rank_by } => run_hmm(corpus, split, config, *rank_by, tick),
         Method::Dtw { band } => run_dtw(corpus, split, *band, tick),
     }
 }
@@ -61,6 +76,7 @@ fn run_hmm(
     corpus: &Corpus,
     split: &Split,
     config: &TrainConfig,
+    rank_by: RankBy,
     tick: &(dyn Fn() + Sync),
 ) -> Result<SplitScores, String> {
     let started = Instant::now();
@@ -103,7 +119,10 @@ fn run_hmm(
                 })
                 .collect(),
         };
-        ranking.push(table(|c| c.log_likelihood_per_frame));
+        ranking.push(match rank_by {
+            RankBy::LogLikelihood => table(|c| c.log_likelihood_per_frame),
+            RankBy::NormalisedScore => table(|c| c.score),
+        });
         decision.push(table(|c| c.score));
         tick();
     }

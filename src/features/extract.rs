@@ -1,4 +1,5 @@
-//! Motion to a feature matrix: one row per frame, joint angles in degrees, each channel unwrapped.
+//! Motion to a feature matrix: one row per frame, joint angles in degrees, each channel unwrapped and
+//! re-centred on its median.
 
 use super::error::FeatureError;
 use super::layout::FeatureLayout;
@@ -42,8 +43,24 @@ pub fn extract_features(
     });
     for mut column in features.column_iter_mut() {
         unwrap_degrees(column.as_mut_slice());
+        recentre_degrees(column.as_mut_slice());
     }
     Ok(features)
+}
+
+/// Shifts an unwrapped channel by whole turns so that its median lies in (−180°, 180°]: the same
+/// posture then has the same value in every walk, whatever the first frame's wrap was.
+pub fn recentre_degrees(values: &mut [f64]) {
+    if values.is_empty() {
+        return;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[(sorted.len() - 1) / 2];
+    let turns = (median / 360.0).round();
+    if turns != 0.0 {
+        values.iter_mut().for_each(|v| *v -= 360.0 * turns);
+    }
 }
 
 /// Removes ±360° jumps so consecutive values differ by at most 180°.
@@ -66,6 +83,16 @@ mod tests {
         let mut values = vec![170.0, 179.0, -179.0, -170.0, 175.0];
         unwrap_degrees(&mut values);
         assert_eq!(values, vec![170.0, 179.0, 181.0, 190.0, 175.0]);
+    }
+
+    #[test]
+    fn recentring_brings_the_median_within_half_a_turn() {
+        let mut values = vec![400.0, 410.0, 30.0 + 360.0];
+        recentre_degrees(&mut values);
+        assert_eq!(values, vec![40.0, 50.0, 30.0]);
+        let mut small = vec![-170.0, 170.0];
+        recentre_degrees(&mut small);
+        assert_eq!(small, vec![-170.0, 170.0]);
     }
 
     #[test]

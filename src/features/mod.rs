@@ -7,7 +7,7 @@ mod normalise;
 mod projection;
 
 pub use error::FeatureError;
-pub use extract::{extract_features, unwrap_degrees};
+pub use extract::{extract_features, recentre_degrees, unwrap_degrees};
 pub use layout::{Channel, FeatureLayout};
 pub use normalise::{Normalisation, Scaling};
 pub use projection::Projection;

@@ -44,7 +44,10 @@ impl Projection {
         order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
         let components = DMatrix::from_fn(d, k, |r, c| eigen.eigenvectors[(r, order[c])]);
         let total: f64 = eigen.eigenvalues.iter().map(|v| v.max(0.0)).sum();
-        let kept: f64 = order[..k].iter().map(|&i| eigen.eigenvalues[i].max(0.0)).sum();
+        let kept: f64 = order[..k]
+            .iter()
+            .map(|&i| eigen.eigenvalues[i].max(0.0))
+            .sum();
         let discarded = (total - kept).max(0.0) / (d - k) as f64;
         Ok(Projection {
             components,

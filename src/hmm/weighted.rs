@@ -16,7 +16,11 @@ pub fn weighted_emission_log_densities(
         return Err(HmmError::DimensionMismatch {
             sequence: 0,
             expected: d,
-            found: if x.ncols() != d { x.ncols() } else { weights.len() },
+            found: if x.ncols() != d {
+                x.ncols()
+            } else {
+                weights.len()
+            },
         });
     }
     let ln_2pi = (2.0 * std::f64::consts::PI).ln();
@@ -28,7 +32,10 @@ pub fn weighted_emission_log_densities(
             other => {
                 return Err(HmmError::InvalidOption {
                     name: "weights",
-                    reason: format!("stream weights need diagonal or spherical covariance, not {}", other.kind()),
+                    reason: format!(
+                        "stream weights need diagonal or spherical covariance, not {}",
+                        other.kind()
+                    ),
                 });
             }
         };
@@ -93,15 +100,22 @@ mod tests {
         let x = DMatrix::from_fn(40, 3, |r, c| ((r * (c + 1)) as f64 * 0.2).sin());
         let (hmm, _) = fit(std::slice::from_ref(&x), &FitOptions::new(2)).unwrap();
         let plain = hmm.emission_log_densities(&x).unwrap();
-        let weighted = weighted_emission_log_densities(&hmm, &x, &DVector::from_element(3, 1.0)).unwrap();
+        let weighted =
+            weighted_emission_log_densities(&hmm, &x, &DVector::from_element(3, 1.0)).unwrap();
         assert!((plain - &weighted).abs().max() < 1e-9);
-        let total: f64 = conditional_log_likelihoods(&weighted, hmm.startprob(), hmm.transmat()).iter().sum();
+        let total: f64 = conditional_log_likelihoods(&weighted, hmm.startprob(), hmm.transmat())
+            .iter()
+            .sum();
         assert!((total - hmm.log_likelihood(&x).unwrap()).abs() < 1e-8 * total.abs());
     }
 
     #[test]
     fn zero_weight_ignores_a_feature() {
-        let x = DMatrix::from_fn(40, 2, |r, c| if c == 0 { (r as f64 * 0.3).sin() } else { 0.0 });
+        let x = DMatrix::from_fn(
+            40,
+            2,
+            |r, c| if c == 0 { (r as f64 * 0.3).sin() } else { 0.0 },
+        );
         let (hmm, _) = fit(std::slice::from_ref(&x), &FitOptions::new(2)).unwrap();
         let weights = DVector::from_vec(vec![1.0, 0.0]);
         let mut far = x.clone();

@@ -3,8 +3,8 @@
 use super::config::TrainConfig;
 use super::error::ModelError;
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
-use crate::hmm::{conditional_log_likelihoods, weighted_emission_log_densities};
 use crate::hmm::{FitReport, GaussianHmm};
+use crate::hmm::{conditional_log_likelihoods, weighted_emission_log_densities};
 use crate::mocap::Motion;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -79,7 +79,10 @@ impl SubjectModel {
 
     /// Raw features to the HMM's feature space, with each frame's residual log density when a
     /// projection discards dimensions.
-    pub fn to_model_space(&self, raw: &DMatrix<f64>) -> Result<(DMatrix<f64>, Vec<f64>), ModelError> {
+    pub fn to_model_space(
+        &self,
+        raw: &DMatrix<f64>,
+    ) -> Result<(DMatrix<f64>, Vec<f64>), ModelError> {
         let z = self
             .normalisation
             .apply(raw)

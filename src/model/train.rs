@@ -77,10 +77,12 @@ pub fn train_from_features(
     let projection = match config.pca_components {
         Some(k) => {
             let refs: Vec<&DMatrix<f64>> = normalised.iter().collect();
-            Some(Projection::fit(&refs, k).map_err(|source| ModelError::Features {
-                walk: names.first().cloned().unwrap_or_default(),
-                source,
-            })?)
+            Some(
+                Projection::fit(&refs, k).map_err(|source| ModelError::Features {
+                    walk: names.first().cloned().unwrap_or_default(),
+                    source,
+                })?,
+            )
         }
         None => None,
     };
@@ -89,7 +91,10 @@ pub fn train_from_features(
         None => normalised,
     };
     let weights = if config.joint_weighting {
-        if matches!(config.covariance, CovarianceKind::Full | CovarianceKind::Ppca { .. }) {
+        if matches!(
+            config.covariance,
+            CovarianceKind::Full | CovarianceKind::Ppca { .. }
+        ) {
             return Err(ModelError::Invalid(
                 "joint weighting needs diagonal or spherical covariance".into(),
             ));

@@ -1,9 +1,10 @@
 //! Identification (1:N) and verification (1:1) of a walk against enrolled subject models.
 //!
-//! Candidates are ranked by per-frame log-likelihood (the paper's maximum-likelihood rule). The
-//! decision uses the top candidate's normalised score: how much worse than that model's own training
-//! walks the median frame of the probe fits, in nats per frame per dimension. Genuine walks score
-//! near 0; other people's walks score far below the default threshold.
+//! Every candidate gets a normalised score: how much worse than that model's own training walks the
+//! median frame of the probe fits, in nats per frame per dimension. Genuine walks score near 0; other
+//! people's walks score far below the default threshold. Candidates are ranked by this score (ties by
+//! per-frame log-likelihood), and the top one is accepted when its score reaches the threshold. The
+//! median makes both robust to a stretch of frames that fits no one (a stumble, a turn).
 
 use super::quality::{Quality, QualityOptions, assess_quality};
 use crate::mocap::{Motion, Skeleton};
@@ -156,8 +157,12 @@ pub fn score_gallery(
         return Err(error);
     }
     candidates.sort_by(|a, b| {
-        b.log_likelihood_per_frame
-            .total_cmp(&a.log_likelihood_per_frame)
+        b.score
+            .total_cmp(&a.score)
+            .then_with(|| {
+                b.log_likelihood_per_frame
+                    .total_cmp(&a.log_likelihood_per_frame)
+            })
             .then_with(|| a.subject.cmp(&b.subject))
     });
     Ok(candidates)
