@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
+mod convert;
 mod input;
 mod inspect;
 
@@ -18,6 +19,8 @@ struct Cli {
 enum Command {
     /// Summarise an AMC motion read against its ASF skeleton.
     Inspect(inspect::InspectArgs),
+    /// Convert an AMC motion to BVH, joint-position JSON/NDJSON, or AMC.
+    Convert(convert::ConvertArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -25,6 +28,7 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Convert(args) => convert::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

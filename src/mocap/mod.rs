@@ -3,6 +3,7 @@
 mod amc;
 mod amc_writer;
 mod asf;
+pub mod bvh;
 mod error;
 mod files;
 mod gzip;
@@ -10,6 +11,7 @@ mod kinematics;
 mod lines;
 mod motion;
 mod options;
+mod positions_json;
 mod rotation;
 mod skeleton;
 
@@ -22,6 +24,7 @@ pub use gzip::maybe_decompress;
 pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
 pub use options::ReadOptions;
+pub use positions_json::{PositionsDocument, PositionsFormat, PositionsWriter, write_positions};
 pub use rotation::{axis_rotation, euler_rotation};
 pub use skeleton::{
     AngleUnit, AxisOrder, Bone, CMU_METRES_PER_UNIT, Dof, Root, Segment, Skeleton, Units,
