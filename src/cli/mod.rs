@@ -1,8 +1,11 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
 mod convert;
+mod features_csv;
 mod input;
 mod inspect;
+mod score;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,6 +24,10 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Convert an AMC motion to BVH, joint-position JSON/NDJSON, or AMC.
     Convert(convert::ConvertArgs),
+    /// Train one subject's gait model from walks (or a plain feature matrix).
+    Train(train::TrainArgs),
+    /// Log-likelihood of a walk under one or more models.
+    Score(score::ScoreArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -29,6 +36,8 @@ pub fn run() -> ExitCode {
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::Convert(args) => convert::run(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Score(args) => score::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
