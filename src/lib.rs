@@ -6,6 +6,7 @@
 
 pub mod evaluation;
 pub mod features;
+pub mod generation;
 pub mod hmm;
 pub mod mocap;
 pub mod model;

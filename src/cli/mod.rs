@@ -2,6 +2,7 @@
 
 mod convert;
 mod features_csv;
+mod gen_eval;
 mod input;
 mod inspect;
 mod score;
@@ -28,6 +29,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Log-likelihood of a walk under one or more models.
     Score(score::ScoreArgs),
+    /// Compare real walks, the paper's generator and ours on every generation metric.
+    GenEval(gen_eval::GenEvalArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -38,6 +41,7 @@ pub fn run() -> ExitCode {
         Command::Convert(args) => convert::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Score(args) => score::run(&args),
+        Command::GenEval(args) => gen_eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

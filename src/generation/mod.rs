@@ -1,0 +1,28 @@
+//! Walk generation in a person's style, and the metrics that judge generated walks.
+//!
+//! [`GaitStyle::learn`] extracts what generation needs beyond the HMM from the training walks;
+//! [`generate`] turns a model, its style and the subject's skeleton into a [`GeneratedWalk`] with
+//! the paper's method ([`Method::Paper`]) or ours ([`Method::Default`]).
+
+mod body;
+mod durations;
+mod error;
+mod footskate;
+mod generate;
+pub mod metrics;
+mod paper;
+mod phase;
+mod picture;
+mod root;
+mod semi_markov;
+mod style;
+
+pub use body::{Leg, Legs};
+pub use durations::DurationModel;
+pub use error::GenerationError;
+pub use footskate::clean_footskate;
+pub use generate::{GenerateOptions, GeneratedWalk, GenerationInput, Method, generate};
+pub use paper::feature_indices;
+pub use phase::{FourierSeries, monotone_phase};
+pub use picture::{FigureRow, stick_figures_svg};
+pub use style::{GaitStyle, PaperRoot, ROOT_CHANNELS, StyleWalk, paper_state_frames, state_order};

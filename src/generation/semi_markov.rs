@@ -1,0 +1,159 @@
+//! Our generator: explicit state durations, a smooth phase-aligned cycle, root motion integrated in
+//! the heading frame, seeded per-cycle variety, footskate cleanup; the clip loops without a seam.
+//!
+//! 1. Each state's duration is drawn from its fitted distribution, cycle by cycle; the state
+//!    boundaries become phase anchors and a monotone cubic gives a smooth phase for every frame
+//!    (periodic over the whole clip, so the last frame leads into the first).
+//! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
+//!    random mixture of the training cycles' deviations) blended smoothly into the next cycle's
+//!    (the last cycle blends into the first), then kept inside the subject's real range.
+//! 3. The root's height and tilt come from the cycle; its heading-frame velocity and turn rate
+//!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
+//! 4. Footplants are found and held in place by two-bone leg IK ([`super::footskate`]).
+
+use super::error::GenerationError;
+use super::footskate::clean_footskate;
+use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
+use super::paper::feature_indices;
+use super::phase::monotone_phase;
+use super::root::{RootWriter, compose};
+use crate::mocap::{MotionLayout, axis_rotation};
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+fn root_position(writer: &RootWriter, frame: &[f64]) -> Vector3<f64> {
+    writer.position(frame)
+}
+
+/// Generates `options.cycles` cycles with our method.
+pub fn generate(
+    input: GenerationInput<'_>,
+    options: &GenerateOptions,
+) -> Result<GeneratedWalk, GenerationError> {
+    let style = input.style;
+    let d = input.layout.len();
+    let k = style.state_order.len();
+    if k == 0 || style.durations.len() != k {
+        return Err(GenerationError::Inconsistent(
+            "style has no state durations".into(),
+        ));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let n_cycles = options.cycles;
+    // 1. Durations and phase.
+    let mut lengths = Vec::with_capacity(n_cycles * k);
+    for _ in 0..n_cycles {
+        for &state in &style.state_order {
+            lengths.push(style.durations[state].sample(&mut rng));
+        }
+    }
+    let total: usize = lengths.iter().sum();
+    let m = lengths.len();
+    let mut anchor_t = Vec::with_capacity(m + 2 * k + 1);
+    let mut anchor_phase = Vec::with_capacity(m + 2 * k + 1);
+    // One wrapped cycle before and after keeps the phase curve periodic over the clip.
+    let mut t = 0.0;
+    for j in (0..k).rev() {
+        t -= lengths[(m - k + j) % m] as f64;
+    }
+    for j in 0..m + 2 * k + 1 {
+        let index = j as i64 - k as i64;
+        anchor_t.push(t);
+        anchor_phase.push(index as f64 / k as f64);
+        t += lengths[(index.rem_euclid(m as i64)) as usize] as f64;
+    }
+    let times: Vec<f64> = (0..=total).map(|f| f as f64).collect();
+    let phase = monotone_phase(&anchor_t, &anchor_phase, &times);
+    // 2. Per-cycle deviations: random mixtures of the training cycles' deviations.
+    let n_dev = style.cycle_deviations.len();
+    let weights: Vec<Vec<f64>> = (0..n_cycles)
+        .map(|_| {
+            (0..n_dev)
+                .map(|_| {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    options.variety * z / (n_dev as f64).sqrt()
+                })
+                .collect()
+        })
+        .collect();
+    let deviation = |cycle: usize, p: f64| -> Vec<f64> {
+        let mut out = vec![0.0; d];
+        for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
+            for (o, v) in out.iter_mut().zip(series.eval(p)) {
+                *o += w * v;
+            }
+        }
+        out
+    };
+    let layout = MotionLayout::for_skeleton(input.skeleton);
+    let indices = feature_indices(input.skeleton, &layout, input.layout)?;
+    let root_writer = RootWriter::new(input.skeleton, &layout);
+    let mean_turn = style.cycle.mean(d + 6);
+    let mut position = Vector3::new(0.0, 0.0, 0.0);
+    let mut psi = 0.0f64;
+    let mut frames: Vec<Vec<f64>> = Vec::with_capacity(total);
+    let mut cycle_starts = Vec::with_capacity(n_cycles);
+    for f in 0..total {
+        let cumulative = phase[f];
+        let cycle = (cumulative.floor().max(0.0) as usize).min(n_cycles - 1);
+        let p = (cumulative - cycle as f64).clamp(0.0, 1.0);
+        if cycle_starts.len() <= cycle {
+            cycle_starts.push(f);
+        }
+        let values = style.cycle.eval(p);
+        let s = p * p * (3.0 - 2.0 * p);
+        let here = deviation(cycle, p);
+        let next = deviation((cycle + 1) % n_cycles, p);
+        let mut frame = vec![0.0; layout.width()];
+        for (c, &index) in indices.iter().enumerate() {
+            let (lo, hi) = style.angle_range[c];
+            let value = values[c] + (1.0 - s) * here[c] + s * next[c];
+            frame[index] = value.clamp(lo.min(hi), hi.max(lo));
+        }
+        // 3. Root.
+        let tilt = Vector3::new(values[d + 1], values[d + 2], values[d + 3]);
+        position.y = values[d];
+        let rotation = compose(psi, &tilt);
+        root_writer.write(
+            &mut frame,
+            &position,
+            &rotation,
+            frames.last().map(Vec::as_slice),
+        );
+        let rate = phase[f + 1] - phase[f];
+        let mid = style.cycle.eval((p + rate / 2.0).rem_euclid(1.0));
+        let local = Vector3::new(mid[d + 4] * rate, 0.0, mid[d + 5] * rate);
+        position += axis_rotation(1, psi) * local;
+        psi += (mid[d + 6] - mean_turn) * rate;
+        frames.push(frame);
+    }
+    // 4. Footplants, on the clip extended by wrapped copies so plants across the wrap stay consistent.
+    if options.footskate_cleanup {
+        let start = frames
+            .first()
+            .map(|f| root_position(&root_writer, f))
+            .unwrap_or_default();
+        let shift = position - start;
+        let margin = (total / 2).min(160);
+        let mut extended = Vec::with_capacity(total + 2 * margin);
+        for f in &frames[total - margin..] {
+            extended.push(root_writer.translated(f, &(-shift)));
+        }
+        extended.extend(frames.iter().cloned());
+        for f in &frames[..margin] {
+            extended.push(root_writer.translated(f, &shift));
+        }
+        clean_footskate(input.skeleton, &layout, style.ground_m, &mut extended)?;
+        for (frame, cleaned) in frames.iter_mut().zip(&extended[margin..]) {
+            frame.clone_from(cleaned);
+        }
+    }
+    Ok(GeneratedWalk::new(
+        layout,
+        style.frame_rate_hz,
+        cycle_starts,
+        frames,
+    ))
+}

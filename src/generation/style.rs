@@ -1,0 +1,365 @@
+//! `GaitStyle`: what generation needs beyond the HMM, learnt once from the training walks.
+//!
+//! The training walks are Viterbi-aligned with the subject's HMM. The state order along the cycle
+//! comes from the transition matrix; complete state runs give explicit duration distributions;
+//! state boundaries are phase anchors (state `k` of the cycle starts at phase `k / K`), and periodic
+//! Fourier series over that phase give the mean joint angles and the root motion in the heading
+//! frame. Each complete training cycle's deviation from the mean is kept (as a low-order series) to
+//! give generated cycles seeded, plausible variety.
+
+use super::body::Legs;
+use super::durations::DurationModel;
+use super::error::GenerationError;
+use super::metrics::quantile;
+use super::phase::{FourierSeries, monotone_phase};
+use super::root::{heading, tilt};
+use crate::features::{FeatureLayout, Normalisation};
+use crate::hmm::GaussianHmm;
+use crate::mocap::bvh::unwrap_towards;
+use crate::mocap::{Kinematics, Motion, Skeleton};
+use nalgebra::{DMatrix, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Harmonics of the mean cycle.
+pub const MEAN_HARMONICS: usize = 8;
+/// Harmonics of a cycle's deviation from the mean.
+pub const RESIDUAL_HARMONICS: usize = 3;
+/// Root channels appended after the joint angles in [`GaitStyle::cycle`].
+pub const ROOT_CHANNELS: [&str; 7] = [
+    "height_m",
+    "tilt_x_rad",
+    "tilt_y_rad",
+    "tilt_z_rad",
+    "lateral_m_per_cycle",
+    "forward_m_per_cycle",
+    "turn_rad_per_cycle",
+];
+
+/// The paper's root: a real walk's travel per frame and its mean orientation and height.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PaperRoot {
+    /// Root channel values (AMC order and units) of the walk's first frame.
+    pub start: Vec<f64>,
+    /// Per-frame change of each root channel: the walk's displacement over one generated cycle
+    /// divided by the cycle's frames (translations only; rotations 0).
+    pub per_frame: Vec<f64>,
+    /// Mean of each root channel over the walk (rotations unwrapped); height and rotations use it.
+    pub mean: Vec<f64>,
+}
+
+/// A subject's style for generation. Serialisable; learnt at training time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaitStyle {
+    /// HMM states in cycle order (from the transition matrix).
+    pub state_order: Vec<usize>,
+    /// Duration of each state (indexed by state, not by cycle position).
+    pub durations: Vec<DurationModel>,
+    /// Mean cycle: the joint angles (feature layout, degrees) then [`ROOT_CHANNELS`].
+    pub cycle: FourierSeries,
+    /// Each complete training cycle's joint-angle deviation from the mean.
+    pub cycle_deviations: Vec<FourierSeries>,
+    /// 0.5th and 99.5th percentile of each joint angle in the training walks (feature order).
+    pub angle_range: Vec<(f64, f64)>,
+    /// Ground height under the training walks: 5th percentile of toe-tip height (m).
+    pub ground_m: f64,
+    /// The paper's root re-insertion data.
+    pub paper_root: PaperRoot,
+    /// Frames per second of the training walks.
+    pub frame_rate_hz: f64,
+}
+
+/// One training walk: its skeleton, motion, and raw features in the model's layout.
+pub type StyleWalk<'a> = (&'a Skeleton, &'a Motion, &'a DMatrix<f64>);
+
+/// The state order implied by a transition matrix: from `start`, follow each row's largest
+/// off-diagonal entry.
+pub fn state_order(transmat: &DMatrix<f64>, start: usize) -> Vec<usize> {
+    let n = transmat.nrows();
+    let mut order = vec![start.min(n.saturating_sub(1))];
+    while order.len() < n {
+        let Some(&current) = order.last() else { break };
+        let next = (0..n)
+            .filter(|&j| j != current && !order.contains(&j))
+            .max_by(|&a, &b| transmat[(current, a)].total_cmp(&transmat[(current, b)]));
+        match next {
+            Some(j) => order.push(j),
+            None => break,
+        }
+    }
+    order
+}
+
+/// The frames of one cycle of the paper's generator: `round(1 / (1 - a_ii))` per state.
+pub fn paper_state_frames(hmm: &GaussianHmm) -> Vec<usize> {
+    let a = hmm.transmat();
+    (0..hmm.n_states())
+        .map(|i| {
+            DurationModel::from_self_transition(a[(i, i)])
+                .median_frames()
+                .max(1)
+        })
+        .collect()
+}
+
+struct Aligned {
+    phases: Vec<f64>,
+    rows: Vec<Vec<f64>>,
+    cycle_of: Vec<i64>,
+}
+
+impl GaitStyle {
+    /// Learns the style from the training walks of the model `(hmm, normalisation, layout)`.
+    pub fn learn(
+        hmm: &GaussianHmm,
+        normalisation: &Normalisation,
+        layout: &FeatureLayout,
+        walks: &[StyleWalk<'_>],
+    ) -> Result<GaitStyle, GenerationError> {
+        let k = hmm.n_states();
+        let d = layout.len();
+        if hmm.n_features() != d || normalisation.dims() != d {
+            return Err(GenerationError::Inconsistent(format!(
+                "layout has {d} channels, normalisation {}, HMM {}",
+                normalisation.dims(),
+                hmm.n_features()
+            )));
+        }
+        let (first_skeleton, first_motion, _) = *walks
+            .first()
+            .ok_or_else(|| GenerationError::NotEnoughData("no training walks".into()))?;
+        let order = state_order(hmm.transmat(), 0);
+        if order.len() != k {
+            return Err(GenerationError::Inconsistent(
+                "transition matrix has no cycle".into(),
+            ));
+        }
+        let mut position = vec![0usize; k];
+        for (p, &s) in order.iter().enumerate() {
+            position[s] = p;
+        }
+        let mut runs_by_state: Vec<Vec<usize>> = vec![Vec::new(); k];
+        let mut aligned = Aligned {
+            phases: Vec::new(),
+            rows: Vec::new(),
+            cycle_of: Vec::new(),
+        };
+        let mut toes = Vec::new();
+        let mut cycle_base = 0i64;
+        for &(skeleton, motion, raw) in walks {
+            if raw.ncols() != d || raw.nrows() != motion.frames() {
+                return Err(GenerationError::Inconsistent(format!(
+                    "features are {}x{}, motion has {} frames and the layout {d} channels",
+                    raw.nrows(),
+                    raw.ncols(),
+                    motion.frames()
+                )));
+            }
+            let z = normalisation.apply(raw)?;
+            let states = hmm.decode(&z)?.states;
+            let runs = runs_of(&states);
+            for &(state, _, length) in runs.iter().skip(1).rev().skip(1) {
+                runs_by_state[state].push(length);
+            }
+            // Anchors at the start of every run after the first.
+            let mut anchor_t = Vec::new();
+            let mut anchor_phase = Vec::new();
+            let mut phase = 0.0f64;
+            for (index, &(state, start, _)) in runs.iter().enumerate().skip(1) {
+                let step = (position[state] + k - position[runs[index - 1].0]) % k;
+                if anchor_t.is_empty() {
+                    phase = position[state] as f64 / k as f64;
+                } else {
+                    phase += step.max(1) as f64 / k as f64;
+                }
+                anchor_t.push(start as f64 - 0.5);
+                anchor_phase.push(phase);
+            }
+            if anchor_t.len() < 2 {
+                continue;
+            }
+            let kin = Kinematics::new(skeleton, &motion.layout);
+            let legs = Legs::find(skeleton)?;
+            let poses: Vec<_> = motion
+                .iter_frames()
+                .map(|f| kin.pose(f, motion.angle_unit))
+                .collect();
+            for p in &poses {
+                toes.push(p.positions[legs.left.toe_joint].y);
+                toes.push(p.positions[legs.right.toe_joint].y);
+            }
+            let mut psi = Vec::with_capacity(poses.len());
+            for p in &poses {
+                let raw_psi = heading(&p.rotations[0]);
+                psi.push(match psi.last() {
+                    Some(&prev) => unwrap_towards(raw_psi, prev, std::f64::consts::TAU),
+                    None => raw_psi,
+                });
+            }
+            let times: Vec<f64> = (0..poses.len()).map(|t| t as f64).collect();
+            let phase_of = monotone_phase(&anchor_t, &anchor_phase, &times);
+            let (first, last) = (anchor_t[0], anchor_t[anchor_t.len() - 1]);
+            for t in 1..poses.len().saturating_sub(1) {
+                if (t as f64) < first || (t as f64) > last {
+                    continue;
+                }
+                let rate = (phase_of[t + 1] - phase_of[t - 1]) / 2.0;
+                if rate <= 1e-6 {
+                    continue;
+                }
+                let velocity = (poses[t + 1].positions[0] - poses[t - 1].positions[0]) / 2.0;
+                let local = crate::mocap::axis_rotation(1, -psi[t]) * velocity;
+                let turn = (psi[t + 1] - psi[t - 1]) / 2.0;
+                let w = tilt(&poses[t].rotations[0], psi[t]);
+                let mut row: Vec<f64> = raw.row(t).iter().copied().collect();
+                row.extend([
+                    poses[t].positions[0].y,
+                    w.x,
+                    w.y,
+                    w.z,
+                    local.x / rate,
+                    local.z / rate,
+                    turn / rate,
+                ]);
+                aligned.phases.push(phase_of[t].rem_euclid(1.0));
+                aligned.rows.push(row);
+                aligned
+                    .cycle_of
+                    .push(cycle_base + phase_of[t].floor() as i64);
+            }
+            cycle_base += anchor_phase[anchor_phase.len() - 1].ceil() as i64 + 1;
+        }
+        let cycle = FourierSeries::fit(&aligned.phases, &aligned.rows, MEAN_HARMONICS).ok_or_else(
+            || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
+        )?;
+        let cycle_deviations = deviations(&aligned, &cycle, d);
+        let durations = (0..k)
+            .map(|s| {
+                DurationModel::fit(&runs_by_state[s])
+                    .unwrap_or_else(|| DurationModel::from_self_transition(hmm.transmat()[(s, s)]))
+            })
+            .collect();
+        let angle_range = (0..d)
+            .map(|c| {
+                let values: Vec<f64> = walks
+                    .iter()
+                    .flat_map(|(_, _, raw)| raw.column(c).iter().copied().collect::<Vec<_>>())
+                    .collect();
+                (quantile(&values, 0.005), quantile(&values, 0.995))
+            })
+            .collect();
+        let paper_root = paper_root(
+            first_skeleton,
+            first_motion,
+            paper_state_frames(hmm).iter().sum(),
+        );
+        Ok(GaitStyle {
+            state_order: order,
+            durations,
+            cycle,
+            cycle_deviations,
+            angle_range,
+            ground_m: quantile(&toes, 0.05),
+            paper_root,
+            frame_rate_hz: first_motion.frame_rate_hz,
+        })
+    }
+
+    /// Mean cycle duration in frames (sum of the states' median durations).
+    pub fn median_cycle_frames(&self) -> usize {
+        self.durations
+            .iter()
+            .map(DurationModel::median_frames)
+            .sum()
+    }
+
+    /// Forward travel per cycle of the mean cycle (m).
+    pub fn stride_m(&self) -> f64 {
+        let d = self.angle_range.len();
+        let lateral = self.cycle.mean(d + 4);
+        let forward = self.cycle.mean(d + 5);
+        Vector3::new(lateral, 0.0, forward).norm()
+    }
+}
+
+/// `(state, first frame, length)` of each run of equal states.
+fn runs_of(states: &[usize]) -> Vec<(usize, usize, usize)> {
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for (t, &s) in states.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if run.0 == s => run.2 += 1,
+            _ => runs.push((s, t, 1)),
+        }
+    }
+    runs
+}
+
+fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<FourierSeries> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < aligned.rows.len() {
+        let id = aligned.cycle_of[start];
+        let mut end = start;
+        while end < aligned.rows.len() && aligned.cycle_of[end] == id {
+            end += 1;
+        }
+        let phases = &aligned.phases[start..end];
+        let covered = phases.iter().copied().fold(f64::INFINITY, f64::min) < 0.05
+            && phases.iter().copied().fold(0.0, f64::max) > 0.95;
+        if covered && end - start >= 40 {
+            let residual: Vec<Vec<f64>> = phases
+                .iter()
+                .zip(&aligned.rows[start..end])
+                .map(|(p, row)| {
+                    let mean = cycle.eval(*p);
+                    (0..d).map(|c| row[c] - mean[c]).collect()
+                })
+                .collect();
+            if let Some(series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
+                out.push(series);
+            }
+        }
+        start = end;
+    }
+    out
+}
+
+fn paper_root(skeleton: &Skeleton, motion: &Motion, cycle_frames: usize) -> PaperRoot {
+    let layout = &motion.layout;
+    let root = layout
+        .segments
+        .iter()
+        .find(|s| s.segment == crate::mocap::Segment::Root);
+    let Some(root) = root else {
+        return PaperRoot {
+            start: Vec::new(),
+            per_frame: Vec::new(),
+            mean: Vec::new(),
+        };
+    };
+    let _ = skeleton;
+    let n = motion.frames();
+    let span = cycle_frames.min(n.saturating_sub(1)).max(1);
+    let mut start = Vec::new();
+    let mut per_frame = Vec::new();
+    let mut mean = Vec::new();
+    for (k, dof) in root.dofs.iter().enumerate() {
+        let mut values: Vec<f64> = motion.iter_frames().map(|f| f[root.offset + k]).collect();
+        if dof.is_rotation() {
+            crate::features::unwrap_degrees(&mut values);
+        }
+        start.push(values.first().copied().unwrap_or(0.0));
+        mean.push(values.iter().sum::<f64>() / values.len().max(1) as f64);
+        per_frame.push(
+            if dof.translation_axis().is_some_and(|axis| axis != 1) && n > 1 {
+                (values[span] - values[0]) / span as f64
+            } else {
+                0.0
+            },
+        );
+    }
+    PaperRoot {
+        start,
+        per_frame,
+        mean,
+    }
+}

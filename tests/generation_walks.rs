@@ -1,0 +1,203 @@
+//! Generation end to end on real walks: a small model of subject 07, both generators, formats and seeds.
+
+mod common;
+
+use gaitkeeper::features::extract_features;
+use gaitkeeper::generation::metrics::{Reference, WalkFrames, contact_metrics, evaluate};
+use gaitkeeper::generation::{GaitStyle, GenerateOptions, GenerationInput, Legs, Method, generate};
+use gaitkeeper::mocap::bvh::{parse_bvh_str, write_bvh};
+use gaitkeeper::mocap::{Kinematics, MotionLayout, Skeleton, parse_amc_str, write_amc};
+use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use nalgebra::DMatrix;
+use std::sync::OnceLock;
+
+struct Trained {
+    skeleton: Skeleton,
+    model: SubjectModel,
+    style: GaitStyle,
+}
+
+fn trained() -> &'static Trained {
+    static TRAINED: OnceLock<Trained> = OnceLock::new();
+    TRAINED.get_or_init(|| {
+        let skeleton = common::skeleton("07");
+        let motions: Vec<_> = ["01", "02", "03"]
+            .iter()
+            .map(|t| common::motion("07", t).1)
+            .collect();
+        let walks: Vec<TrainingWalk<'_>> = motions
+            .iter()
+            .map(|motion| TrainingWalk {
+                name: "07",
+                skeleton: &skeleton,
+                motion,
+            })
+            .collect();
+        let config = TrainConfig {
+            restarts: 1,
+            max_iter: 30,
+            ..TrainConfig::default()
+        };
+        let model = train_subject("07", &walks, &config).unwrap();
+        let raw: Vec<DMatrix<f64>> = motions
+            .iter()
+            .map(|m| extract_features(m, &model.layout).unwrap())
+            .collect();
+        let style_walks: Vec<_> = motions
+            .iter()
+            .zip(&raw)
+            .map(|(m, x)| (&skeleton, m, x))
+            .collect();
+        let style = GaitStyle::learn(
+            &model.hmm,
+            &model.normalisation,
+            &model.layout,
+            &style_walks,
+        )
+        .unwrap();
+        Trained {
+            skeleton,
+            model,
+            style,
+        }
+    })
+}
+
+fn input(t: &Trained) -> GenerationInput<'_> {
+    GenerationInput {
+        hmm: &t.model.hmm,
+        normalisation: &t.model.normalisation,
+        layout: &t.model.layout,
+        style: &t.style,
+        skeleton: &t.skeleton,
+    }
+}
+
+#[test]
+fn same_seed_same_walk_different_seed_different_walk() {
+    let t = trained();
+    let a: Vec<Vec<f64>> = generate(input(t), &GenerateOptions::new(2, 7, Method::Default))
+        .unwrap()
+        .collect();
+    let b: Vec<Vec<f64>> = generate(input(t), &GenerateOptions::new(2, 7, Method::Default))
+        .unwrap()
+        .collect();
+    let c: Vec<Vec<f64>> = generate(input(t), &GenerateOptions::new(2, 8, Method::Default))
+        .unwrap()
+        .collect();
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    let width = MotionLayout::for_skeleton(&t.skeleton).width();
+    assert!(
+        a.iter()
+            .all(|f| f.len() == width && f.iter().all(|v| v.is_finite()))
+    );
+    // About 1 s per cycle for this subject.
+    assert!((150..400).contains(&a.len()), "{} frames", a.len());
+}
+
+#[test]
+fn generated_walks_write_as_amc_and_bvh_that_read_back() {
+    let t = trained();
+    for method in [Method::Default, Method::Paper] {
+        let walk = generate(input(t), &GenerateOptions::new(2, 1, method)).unwrap();
+        let motion = walk.into_motion().unwrap();
+        let amc = String::from_utf8(write_amc(&motion, Vec::new()).unwrap()).unwrap();
+        let back = parse_amc_str(&amc, &t.skeleton).unwrap();
+        assert_eq!(back.values(), motion.values());
+        let bvh = parse_bvh_str(
+            &String::from_utf8(write_bvh(&t.skeleton, &motion, Vec::new()).unwrap()).unwrap(),
+        )
+        .unwrap();
+        let kinematics = Kinematics::new(&t.skeleton, &motion.layout);
+        for index in (0..motion.frames()).step_by(13) {
+            let fk = kinematics
+                .pose(motion.frame(index), motion.angle_unit)
+                .positions;
+            let pose = bvh.pose(index).unwrap();
+            for (bone_index, bone) in t.skeleton.bones.iter().enumerate() {
+                let joint = bvh.joint_index(&bone.name).unwrap();
+                let start = bone.parent.map_or(0, |p| p + 1);
+                assert!((pose.joints[joint] - fk[start]).norm() < 1e-6);
+                if let Some(end) = pose.end_sites[joint] {
+                    assert!((end - fk[bone_index + 1]).norm() < 1e-6);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn our_walk_loops_and_beats_the_paper_on_skating() {
+    let t = trained();
+    let real: Vec<WalkFrames> = ["01", "02", "03", "04"]
+        .iter()
+        .map(|trial| WalkFrames::from_motion(&t.skeleton, &common::motion("07", trial).1))
+        .collect();
+    let reference = Reference::from_real(&t.skeleton, &real).unwrap();
+    let ours = generate(input(t), &GenerateOptions::new(3, 0, Method::Default)).unwrap();
+    let rate = ours.frame_rate_hz;
+    let ours = WalkFrames {
+        frames: ours.collect(),
+        frame_rate_hz: rate,
+    };
+    let paper = generate(input(t), &GenerateOptions::new(3, 0, Method::Paper)).unwrap();
+    let paper = WalkFrames {
+        frames: paper.collect(),
+        frame_rate_hz: rate,
+    };
+    let ours = evaluate(&reference, &t.skeleton, &ours, true).unwrap();
+    let paper = evaluate(&reference, &t.skeleton, &paper, true).unwrap();
+    let seam = ours.seam.unwrap();
+    assert!(
+        seam.pose_jump_ratio < 2.0 && seam.velocity_jump_ratio < 2.0,
+        "{seam:?}"
+    );
+    assert!(ours.contact.skate_fraction < paper.contact.skate_fraction);
+    assert!(ours.contact.slide_cm_per_m < paper.contact.slide_cm_per_m);
+    assert!(ours.cycles >= 2);
+}
+
+#[test]
+fn a_sliding_foot_has_its_known_skate_and_slide() {
+    // Rest pose, root gliding along x at 1 m/s: both feet are down and slide at 1 m/s.
+    let skeleton = common::skeleton("07");
+    let layout = MotionLayout::for_skeleton(&skeleton);
+    let kinematics = Kinematics::new(&skeleton, &layout);
+    let legs = Legs::find(&skeleton).unwrap();
+    let fps = 120.0;
+    let metres = skeleton.units.metres_per_unit();
+    let frames: Vec<Vec<f64>> = (0..60)
+        .map(|i| {
+            let mut f = vec![0.0; layout.width()];
+            f[0] = (i as f64 / fps) / metres;
+            f
+        })
+        .collect();
+    let positions: Vec<_> = frames
+        .iter()
+        .map(|f| {
+            kinematics
+                .pose(f, gaitkeeper::mocap::AngleUnit::Degrees)
+                .positions
+        })
+        .collect();
+    let ground = positions[0][legs.left.toe_joint]
+        .y
+        .min(positions[0][legs.left.ball_joint].y);
+    let m = contact_metrics(&positions, &legs, ground, fps);
+    assert_eq!(m.contact_frames, 120);
+    assert!((m.skate_fraction - 1.0).abs() < 1e-12);
+    // Both feet slide 1 m for every metre walked: 200 cm/m summed over the feet.
+    assert!(
+        (m.slide_cm_per_m - 200.0).abs() < 1e-6,
+        "{}",
+        m.slide_cm_per_m
+    );
+    assert!((m.double_support_share - 1.0).abs() < 1e-12);
+    // Standing still: no skating, no slide.
+    let still: Vec<_> = (0..60).map(|_| positions[0].clone()).collect();
+    let m = contact_metrics(&still, &legs, ground, fps);
+    assert_eq!(m.skate_fraction, 0.0);
+    assert_eq!(m.slide_cm_per_m, 0.0);
+}
