@@ -3,6 +3,7 @@
 mod convert;
 mod features_csv;
 mod gen_eval;
+mod generate;
 mod input;
 mod inspect;
 mod score;
@@ -29,6 +30,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Log-likelihood of a walk under one or more models.
     Score(score::ScoreArgs),
+    /// Generate a new walk in a subject's style (AMC, BVH or joint positions).
+    Generate(generate::GenerateArgs),
     /// Compare real walks, the paper's generator and ours on every generation metric.
     GenEval(gen_eval::GenEvalArgs),
 }
@@ -42,6 +45,7 @@ pub fn run() -> ExitCode {
         Command::Train(args) => train::run(&args),
         Command::Score(args) => score::run(&args),
         Command::GenEval(args) => gen_eval::run(&args),
+        Command::Generate(args) => generate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
