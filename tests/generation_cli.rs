@@ -29,8 +29,6 @@ fn generate_writes_a_bvh_walk() {
         .arg(&model)
         .arg("--asf")
         .arg(common::asf_path("07"))
-        .arg("--train")
-        .args(&walks)
         .args(["--cycles", "2", "--seed", "3", "--format", "bvh"])
         .output()
         .unwrap();

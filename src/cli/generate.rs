@@ -1,14 +1,10 @@
 //! `gaitkeeper generate`: a new walk in a subject's style, as AMC, BVH or joint positions.
-//!
-//! Stopgap until the model file carries a learnt `GaitStyle`: the style is learnt here from the
-//! walks given with `--train` (give the model's own training walks).
 
 use super::convert::{OutputFormat, with_output};
 use super::input::ReadArgs;
-use anyhow::{Context, Result, ensure};
+use anyhow::{Context, Result};
 use clap::Args;
-use gaitkeeper::features::extract_features;
-use gaitkeeper::generation::{GaitStyle, GenerateOptions, GenerationInput, Method, generate};
+use gaitkeeper::generation::{GenerateOptions, Method, generate};
 use gaitkeeper::mocap::bvh::BvhWriter;
 use gaitkeeper::mocap::{AmcWriter, AngleUnit, PositionsFormat, PositionsWriter};
 use gaitkeeper::model::SubjectModel;
@@ -22,9 +18,6 @@ pub struct GenerateArgs {
     /// The subject's ASF skeleton.
     #[arg(long)]
     asf: PathBuf,
-    /// Walks to learn the style from (the model's training walks).
-    #[arg(long, num_args = 1.., required = true)]
-    train: Vec<PathBuf>,
     /// Gait cycles to generate.
     #[arg(long, default_value_t = 4)]
     cycles: usize,
@@ -50,29 +43,7 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         .with_context(|| format!("reading {}", args.model.display()))?;
     let model = SubjectModel::from_json(&text)?;
     let skeleton = args.read.skeleton(&args.asf)?;
-    let motions = args
-        .train
-        .iter()
-        .map(|p| args.read.motion(p, &skeleton))
-        .collect::<Result<Vec<_>>>()?;
-    ensure!(!motions.is_empty(), "give at least one --train walk");
-    let raw = motions
-        .iter()
-        .map(|m| extract_features(m, &model.layout))
-        .collect::<Result<Vec<_>, _>>()?;
-    let walks: Vec<_> = motions
-        .iter()
-        .zip(&raw)
-        .map(|(m, x)| (&skeleton, m, x))
-        .collect();
-    let style = GaitStyle::learn(&model.hmm, &model.normalisation, &model.layout, &walks)?;
-    let input = GenerationInput {
-        hmm: &model.hmm,
-        normalisation: &model.normalisation,
-        layout: &model.layout,
-        style: &style,
-        skeleton: &skeleton,
-    };
+    let input = model.generation_input(&skeleton)?;
     let walk = generate(
         input,
         &GenerateOptions::new(args.cycles, args.seed, args.method),

@@ -179,7 +179,6 @@ fn solve_leg(rig: &LegRig, pose: &crate::mocap::Pose, goal: &Vector3<f64>, frame
     let knee_value =
         (frame[rig.tibia_channel] + delta.to_degrees()).clamp(rig.knee_limits.0, rig.knee_limits.1);
     let applied = (knee_value - frame[rig.tibia_channel]).to_radians();
-    frame[rig.tibia_channel] = knee_value;
     let new_ankle = knee + Rotation3::from_axis_angle(&n, applied) * u;
     // Femur: the smallest rotation about the hip taking the new ankle direction onto the goal.
     let from = new_ankle - hip;
@@ -209,6 +208,12 @@ fn solve_leg(rig: &LegRig, pose: &crate::mocap::Pose, goal: &Vector3<f64>, frame
             .sum()
     };
     let best = if cost(&a) <= cost(&b) { a } else { b };
+    // A degenerate goal (on the hip, or straight behind the leg) gives no usable swing: leave the
+    // frame as it was rather than write a non-finite angle.
+    if !(knee_value.is_finite() && best.iter().all(|v| v.is_finite())) {
+        return;
+    }
+    frame[rig.tibia_channel] = knee_value;
     for axis in 0..3 {
         frame[rig.femur_channels[axis]] = best[axis];
     }

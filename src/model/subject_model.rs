@@ -3,9 +3,10 @@
 use super::config::TrainConfig;
 use super::error::ModelError;
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::generation::{GaitStyle, GenerationInput};
 use crate::hmm::{FitReport, GaussianHmm};
 use crate::hmm::{conditional_log_likelihoods, weighted_emission_log_densities};
-use crate::mocap::Motion;
+use crate::mocap::{Motion, Skeleton};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -55,6 +56,13 @@ pub struct SubjectModel {
     pub calibration: Calibration,
     /// What it was trained on.
     pub training: TrainingSummary,
+    /// What generation needs beyond the HMM (durations, cycle shape, root motion, joint ranges);
+    /// `None` for models trained on plain feature matrices or with PCA features.
+    #[serde(default)]
+    pub style: Option<GaitStyle>,
+    /// Why no style could be learnt, when it could not.
+    #[serde(default)]
+    pub style_error: Option<String>,
 }
 
 /// A walk's likelihood under one model, on the raw joint-angle scale.
@@ -156,6 +164,29 @@ impl SubjectModel {
     /// Scores a motion.
     pub fn score(&self, motion: &Motion) -> Result<ModelScore, ModelError> {
         self.score_features(&self.raw_features(motion)?)
+    }
+
+    /// Everything a generator needs, for this subject's skeleton.
+    pub fn generation_input<'a>(
+        &'a self,
+        skeleton: &'a Skeleton,
+    ) -> Result<GenerationInput<'a>, ModelError> {
+        let style = self.style.as_ref().ok_or_else(|| {
+            ModelError::Invalid(format!(
+                "the model of `{}` cannot generate walks: {}",
+                self.subject,
+                self.style_error
+                    .as_deref()
+                    .unwrap_or("it has no generation style")
+            ))
+        })?;
+        Ok(GenerationInput {
+            hmm: &self.hmm,
+            normalisation: &self.normalisation,
+            layout: &self.layout,
+            style,
+            skeleton,
+        })
     }
 
     /// The model as pretty JSON.

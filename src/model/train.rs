@@ -6,6 +6,7 @@ use super::subject_model::{
     Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary, median,
 };
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::generation::{GaitStyle, StyleWalk};
 use crate::hmm::{CovarianceKind, fit};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
@@ -128,6 +129,8 @@ pub fn train_from_features(
             walks: names,
             frames: raw.iter().map(DMatrix::nrows).collect(),
         },
+        style: None,
+        style_error: Some("trained on plain feature matrices".into()),
     };
     let medians = raw
         .iter()
@@ -148,5 +151,26 @@ pub fn train_subject(
 ) -> Result<SubjectModel, ModelError> {
     let (layout, raw) = training_features(walks)?;
     let names = walks.iter().map(|w| w.name.to_string()).collect();
-    train_from_features(subject, layout, names, &raw, config)
+    let mut model = train_from_features(subject, layout, names, &raw, config)?;
+    let learnt = if model.projection.is_some() {
+        Err("generation needs joint-angle features, not PCA components".to_string())
+    } else {
+        let style_walks: Vec<StyleWalk<'_>> = walks
+            .iter()
+            .zip(&raw)
+            .map(|(walk, x)| (walk.skeleton, walk.motion, x))
+            .collect();
+        GaitStyle::learn(
+            &model.hmm,
+            &model.normalisation,
+            &model.layout,
+            &style_walks,
+        )
+        .map_err(|e| e.to_string())
+    };
+    (model.style, model.style_error) = match learnt {
+        Ok(style) => (Some(style), None),
+        Err(reason) => (None, Some(reason)),
+    };
+    Ok(model)
 }
