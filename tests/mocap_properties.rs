@@ -136,7 +136,7 @@ fn shuffle_bone_lines(text: &str, seed: u64, bones_per_frame: usize) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
     fn written_motions_read_back_bit_identical(case in motion_case()) {
@@ -389,7 +389,7 @@ fn asf_words() -> Vec<&'static str> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(128))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
     fn mutated_real_amc_never_panics(mutations in prop::collection::vec(mutation(), 1..6)) {
