@@ -257,6 +257,7 @@ fn cmc_chart(report: &Report) -> String {
             x_range: (1.0, ranks.max(2.0)),
             y_range: (0.0, 1.0),
             steps: false,
+            integer_x: true,
         },
         &series,
     )
@@ -278,6 +279,7 @@ fn det_chart(report: &Report) -> Option<String> {
             x_range: (0.0, 1.0),
             y_range: (0.0, 1.0),
             steps: false,
+            integer_x: false,
         },
         &[Series {
             label: open.name.clone(),

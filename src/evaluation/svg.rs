@@ -24,6 +24,8 @@ pub struct Axes {
     pub y_range: (f64, f64),
     /// Draw the points as steps (for rates over thresholds).
     pub steps: bool,
+    /// Tick every whole number on x (ranks) instead of five even steps.
+    pub integer_x: bool,
 }
 
 const COLOURS: [&str; 8] = [
@@ -62,9 +64,12 @@ pub fn line_chart(axes: &Axes, series: &[Series]) -> String {
         LEFT,
         escape(&axes.title)
     );
-    for i in 0..=5 {
-        let fx = x0 + (x1 - x0) * i as f64 / 5.0;
-        let fy = y0 + (y1 - y0) * i as f64 / 5.0;
+    let x_ticks: Vec<f64> = if axes.integer_x {
+        (x0.ceil() as i64..=x1.floor() as i64).map(|i| i as f64).collect()
+    } else {
+        (0..=5).map(|i| x0 + (x1 - x0) * i as f64 / 5.0).collect()
+    };
+    for fx in x_ticks {
         let _ = write!(
             svg,
             r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#e4e4e4"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
@@ -74,6 +79,9 @@ pub fn line_chart(axes: &Axes, series: &[Series]) -> String {
             TOP + plot_h + 18.0,
             tick(fx)
         );
+    }
+    for i in 0..=5 {
+        let fy = y0 + (y1 - y0) * i as f64 / 5.0;
         let _ = write!(
             svg,
             r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#e4e4e4"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
@@ -130,9 +138,11 @@ pub fn line_chart(axes: &Axes, series: &[Series]) -> String {
             }
             previous = Some((x, y));
         }
+        // Earlier series are drawn wider, so a later one lying on top of them leaves them visible.
+        let width = 2.0 + 2.0 * (series.len() - 1 - index) as f64;
         let _ = write!(
             svg,
-            r#"<path d="{path}" fill="none" stroke="{colour}" stroke-width="2"/>"#
+            r#"<path d="{path}" fill="none" stroke="{colour}" stroke-width="{width}" stroke-opacity="0.85"/>"#
         );
         if line.points.len() <= 12 {
             for &(x, y) in line
@@ -176,7 +186,7 @@ pub fn heat_map(title: &str, rows: &[String], columns: &[String], counts: &[Vec<
     let cell = 44.0;
     let left = 110.0;
     let top = 80.0;
-    let width = left + cell * columns.len() as f64 + 20.0;
+    let width = (left + cell * columns.len() as f64 + 20.0).max(24.0 + 8.5 * title.chars().count() as f64);
     let height = top + cell * rows.len() as f64 + 40.0;
     let max = counts.iter().flatten().copied().max().unwrap_or(1).max(1) as f64;
     let mut svg = String::new();
