@@ -7,7 +7,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use gaitkeeper::hmm::{
-    Covariance, CovarianceKind, FitOptions, GaussianHmm, Topology, fit, fit_from, score_many,
+    Covariance, CovarianceKind, FitOptions, GaussianHmm, Topology, fit, kernels, score_many,
 };
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -212,12 +212,19 @@ fn main() {
         (CovarianceKind::Diagonal, &start_diag, "diag"),
         (CovarianceKind::Full, &start_full, "full"),
     ] {
-        let o = FitOptions::new(S).max_iter(FIXED_ITERATIONS).tol(1e-300);
+        // Exactly FIXED_ITERATIONS E+M steps, like hmmlearn's `n_iter=20, tol=-inf`. (`fit_from`
+        // with a tiny tolerance stops after 2 iterations on this data: EM reaches its fixed point,
+        // so its elapsed time / iterations mostly measured the set-up and the final E-step.)
+        let o = FitOptions::new(S);
         for (label, threads) in [("1 thread", true), ("all cores", false)] {
             let per_iter = median(REPEATS, || {
-                let run = || fit_from(start, &data, &o).unwrap().1;
-                let r = if threads { one.install(run) } else { run() };
-                r.elapsed_ms * 1e-3 / r.iterations.max(1) as f64
+                let run = || {
+                    time(|| {
+                        kernels::em_iterations(start, &data, &o, FIXED_ITERATIONS).unwrap();
+                    })
+                };
+                let t = if threads { one.install(run) } else { run() };
+                t / FIXED_ITERATIONS as f64
             });
             row(
                 &format!("EM iteration, {name} ({label})"),

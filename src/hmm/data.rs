@@ -21,8 +21,11 @@ pub(crate) fn frames_as_columns(
             found: x.ncols(),
         });
     }
-    let xt = x.transpose();
-    if let Some(pos) = xt.iter().position(|v| !v.is_finite()) {
+    let xt = transpose(x);
+    // Fast check on the contiguous input; the error names the first bad entry in frame order.
+    if !x.as_slice().iter().all(|v| v.is_finite())
+        && let Some(pos) = xt.iter().position(|v| !v.is_finite())
+    {
         return Err(HmmError::NonFinite {
             sequence,
             frame: pos / d,
@@ -31,6 +34,28 @@ pub(crate) fn frames_as_columns(
         });
     }
     Ok(xt)
+}
+
+/// `x^T` by tiles of 8 frames: each frame's column of the output (d values) is filled while the
+/// eight columns being written stay in L1, and the input is read in runs of 8 contiguous values
+/// (nalgebra's element-wise `transpose` was slower than the emission kernels it feeds).
+fn transpose(x: &DMatrix<f64>) -> DMatrix<f64> {
+    const TILE: usize = 8;
+    let (t_len, d) = x.shape();
+    let src = x.as_slice();
+    let mut out = vec![0.0f64; t_len * d];
+    let mut t0 = 0;
+    while t0 < t_len {
+        let t1 = (t0 + TILE).min(t_len);
+        for k in 0..d {
+            let col = &src[k * t_len + t0..k * t_len + t1];
+            for (dt, &v) in col.iter().enumerate() {
+                out[(t0 + dt) * d + k] = v;
+            }
+        }
+        t0 = t1;
+    }
+    DMatrix::from_vec(d, t_len, out)
 }
 
 /// Validate a set of sequences that must share their number of features (the first one's unless

@@ -132,18 +132,28 @@ impl Factor {
     }
 }
 
-/// Sum of `(x - m)^2 * w` with eight independent accumulators (vectorisable, fixed order).
+/// Sum of `(x - m)^2 * w` with eight independent accumulators (vectorisable, fixed order). The
+/// accumulators are kept as two 4-lane halves (`lo[l]` = lane `l`, `hi[l]` = lane `l + 4`) so they
+/// map onto two 256-bit registers; the reduction is `((c0 + c1) + (c2 + c3)) + tail` with
+/// `c = lo + hi`, i.e. `((a0 + a4) + (a1 + a5)) + ((a2 + a6) + (a3 + a7)) + tail`.
 #[inline(always)]
 fn weighted_sq(x: &[f64], m: &[f64], w: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
+    let mut lo = [0.0f64; 4];
+    let mut hi = [0.0f64; 4];
+    let n = x.len().min(m.len()).min(w.len());
+    let (x, m, w) = (&x[..n], &m[..n], &w[..n]);
     let xc = x.chunks_exact(8);
     let mc = m.chunks_exact(8);
     let wc = w.chunks_exact(8);
     let (xr, mr, wr) = (xc.remainder(), mc.remainder(), wc.remainder());
     for ((xs, ms), ws) in xc.zip(mc).zip(wc) {
-        for l in 0..8 {
+        for l in 0..4 {
             let r = xs[l] - ms[l];
-            acc[l] += r * r * ws[l];
+            lo[l] += r * r * ws[l];
+        }
+        for l in 0..4 {
+            let r = xs[l + 4] - ms[l + 4];
+            hi[l] += r * r * ws[l + 4];
         }
     }
     let mut tail = 0.0;
@@ -151,20 +161,28 @@ fn weighted_sq(x: &[f64], m: &[f64], w: &[f64]) -> f64 {
         let r = a - b;
         tail += r * r * c;
     }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+    let c = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
+    ((c[0] + c[1]) + (c[2] + c[3])) + tail
 }
 
-/// Sum of `(x - m)^2`.
+/// Sum of `(x - m)^2` (same accumulator layout and reduction order as [`weighted_sq`]).
 #[inline(always)]
 fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
+    let mut lo = [0.0f64; 4];
+    let mut hi = [0.0f64; 4];
+    let n = x.len().min(m.len());
+    let (x, m) = (&x[..n], &m[..n]);
     let xc = x.chunks_exact(8);
     let mc = m.chunks_exact(8);
     let (xr, mr) = (xc.remainder(), mc.remainder());
     for (xs, ms) in xc.zip(mc) {
-        for l in 0..8 {
+        for l in 0..4 {
             let r = xs[l] - ms[l];
-            acc[l] += r * r;
+            lo[l] += r * r;
+        }
+        for l in 0..4 {
+            let r = xs[l + 4] - ms[l + 4];
+            hi[l] += r * r;
         }
     }
     let mut tail = 0.0;
@@ -172,11 +190,24 @@ fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
         let r = a - b;
         tail += r * r;
     }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+    let c = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
+    ((c[0] + c[1]) + (c[2] + c[3])) + tail
 }
 
-/// Squared Euclidean distance (shared with K-means).
+/// Squared Euclidean distance (shared with K-means): the AVX-512 or AVX2 kernel when the CPU has
+/// it (bit-identical to the portable one).
 pub(crate) fn squared_distance(x: &[f64], m: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked above).
+            return unsafe { avx512::sq_dist(x, m) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            return unsafe { avx2::sq_dist(x, m) };
+        }
+    }
     sq_dist(x, m)
 }
 
@@ -209,24 +240,341 @@ fn diag_rows_generic(
     }
 }
 
+/// AVX2 (no FMA) versions of [`weighted_sq`] and [`sq_dist`]: the same lane-wise operations in the
+/// same order, so the results are bit-identical to the portable code.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn diag_rows_avx2(
-    means: &DMatrix<f64>,
-    factors: &[Factor],
-    xt: &DMatrix<f64>,
-    out: &mut DMatrix<f64>,
-) {
-    diag_rows_generic(means, factors, xt, out)
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn reduce(lo: __m256d, hi: __m256d) -> f64 {
+        let c = _mm256_add_pd(lo, hi);
+        let mut a = [0.0f64; 4];
+        // SAFETY: `a` holds four f64.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), c) };
+        (a[0] + a[1]) + (a[2] + a[3])
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn weighted_sq(x: &[f64], m: &[f64], w: &[f64]) -> f64 {
+        let n = x.len().min(m.len()).min(w.len());
+        let body = n - n % 8;
+        let mut lo = _mm256_setzero_pd();
+        let mut hi = _mm256_setzero_pd();
+        let (xp, mp, wp) = (x.as_ptr(), m.as_ptr(), w.as_ptr());
+        let mut i = 0;
+        while i < body {
+            // SAFETY: i + 8 <= n <= len of each slice.
+            unsafe {
+                let r0 = _mm256_sub_pd(_mm256_loadu_pd(xp.add(i)), _mm256_loadu_pd(mp.add(i)));
+                let r1 = _mm256_sub_pd(
+                    _mm256_loadu_pd(xp.add(i + 4)),
+                    _mm256_loadu_pd(mp.add(i + 4)),
+                );
+                lo = _mm256_add_pd(
+                    lo,
+                    _mm256_mul_pd(_mm256_mul_pd(r0, r0), _mm256_loadu_pd(wp.add(i))),
+                );
+                hi = _mm256_add_pd(
+                    hi,
+                    _mm256_mul_pd(_mm256_mul_pd(r1, r1), _mm256_loadu_pd(wp.add(i + 4))),
+                );
+            }
+            i += 8;
+        }
+        let mut tail = 0.0;
+        for k in body..n {
+            let r = x[k] - m[k];
+            tail += r * r * w[k];
+        }
+        reduce(lo, hi) + tail
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
+        let n = x.len().min(m.len());
+        let body = n - n % 8;
+        let mut lo = _mm256_setzero_pd();
+        let mut hi = _mm256_setzero_pd();
+        let (xp, mp) = (x.as_ptr(), m.as_ptr());
+        let mut i = 0;
+        while i < body {
+            // SAFETY: i + 8 <= n <= len of each slice.
+            unsafe {
+                let r0 = _mm256_sub_pd(_mm256_loadu_pd(xp.add(i)), _mm256_loadu_pd(mp.add(i)));
+                let r1 = _mm256_sub_pd(
+                    _mm256_loadu_pd(xp.add(i + 4)),
+                    _mm256_loadu_pd(mp.add(i + 4)),
+                );
+                lo = _mm256_add_pd(lo, _mm256_mul_pd(r0, r0));
+                hi = _mm256_add_pd(hi, _mm256_mul_pd(r1, r1));
+            }
+            i += 8;
+        }
+        let mut tail = 0.0;
+        for k in body..n {
+            let r = x[k] - m[k];
+            tail += r * r;
+        }
+        reduce(lo, hi) + tail
+    }
+
+    /// [`super::diag_rows_generic`] with the AVX2 kernels.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn diag_rows(
+        means: &nalgebra::DMatrix<f64>,
+        factors: &[super::Factor],
+        xt: &nalgebra::DMatrix<f64>,
+        out: &mut nalgebra::DMatrix<f64>,
+    ) {
+        use super::Factor;
+        let d = xt.nrows();
+        let s = factors.len();
+        let xs = xt.as_slice();
+        let ms = means.as_slice();
+        let os = out.as_mut_slice();
+        for (t, col) in xs.chunks_exact(d.max(1)).enumerate() {
+            let o = &mut os[t * s..(t + 1) * s];
+            for (j, f) in factors.iter().enumerate() {
+                let mu = &ms[j * d..(j + 1) * d];
+                o[j] = match f {
+                    Factor::Diagonal {
+                        inv_var, log_norm, ..
+                    } => log_norm - 0.5 * weighted_sq(col, mu, inv_var.as_slice()),
+                    Factor::Spherical {
+                        inv_var, log_norm, ..
+                    } => log_norm - 0.5 * sq_dist(col, mu) * inv_var,
+                    _ => continue,
+                };
+            }
+        }
+    }
+}
+
+/// AVX-512 versions: the eight accumulator lanes of [`weighted_sq`] are one 512-bit register; same
+/// lane-wise operations and reduction order, so bit-identical to the portable code.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn reduce(acc: __m512d) -> f64 {
+        let c = _mm256_add_pd(
+            _mm512_castpd512_pd256(acc),
+            _mm512_extractf64x4_pd::<1>(acc),
+        );
+        let mut a = [0.0f64; 4];
+        // SAFETY: `a` holds four f64.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), c) };
+        (a[0] + a[1]) + (a[2] + a[3])
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn weighted_sq(x: &[f64], m: &[f64], w: &[f64]) -> f64 {
+        let n = x.len().min(m.len()).min(w.len());
+        let body = n - n % 8;
+        let mut acc = _mm512_setzero_pd();
+        let (xp, mp, wp) = (x.as_ptr(), m.as_ptr(), w.as_ptr());
+        let mut i = 0;
+        while i < body {
+            // SAFETY: i + 8 <= n <= len of each slice.
+            unsafe {
+                let r = _mm512_sub_pd(_mm512_loadu_pd(xp.add(i)), _mm512_loadu_pd(mp.add(i)));
+                acc = _mm512_add_pd(
+                    acc,
+                    _mm512_mul_pd(_mm512_mul_pd(r, r), _mm512_loadu_pd(wp.add(i))),
+                );
+            }
+            i += 8;
+        }
+        let mut tail = 0.0;
+        for k in body..n {
+            let r = x[k] - m[k];
+            tail += r * r * w[k];
+        }
+        reduce(acc) + tail
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    pub(super) fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
+        let n = x.len().min(m.len());
+        let body = n - n % 8;
+        let mut acc = _mm512_setzero_pd();
+        let (xp, mp) = (x.as_ptr(), m.as_ptr());
+        let mut i = 0;
+        while i < body {
+            // SAFETY: i + 8 <= n <= len of each slice.
+            unsafe {
+                let r = _mm512_sub_pd(_mm512_loadu_pd(xp.add(i)), _mm512_loadu_pd(mp.add(i)));
+                acc = _mm512_add_pd(acc, _mm512_mul_pd(r, r));
+            }
+            i += 8;
+        }
+        let mut tail = 0.0;
+        for k in body..n {
+            let r = x[k] - m[k];
+            tail += r * r;
+        }
+        reduce(acc) + tail
+    }
+
+    /// `ln N` of one frame under four diagonal states at once: four independent accumulators
+    /// (one 512-bit register each, the eight lanes of [`weighted_sq`]) share each load of the
+    /// frame; the four reductions `((c0 + c1) + (c2 + c3)) + tail` run side by side. Bit-identical
+    /// to four calls of [`weighted_sq`].
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn four_states(x: &[f64], mu: [&[f64]; 4], iv: [&[f64]; 4], log_norm: [f64; 4]) -> [f64; 4] {
+        let n = x.len();
+        assert!(mu.iter().chain(iv.iter()).all(|v| v.len() >= n));
+        let body = n - n % 8;
+        let mut a0 = _mm512_setzero_pd();
+        let mut a1 = _mm512_setzero_pd();
+        let mut a2 = _mm512_setzero_pd();
+        let mut a3 = _mm512_setzero_pd();
+        let mut i = 0;
+        while i < body {
+            // SAFETY: i + 8 <= n <= the length of every slice (asserted above).
+            unsafe {
+                let xv = _mm512_loadu_pd(x.as_ptr().add(i));
+                let r0 = _mm512_sub_pd(xv, _mm512_loadu_pd(mu[0].as_ptr().add(i)));
+                let r1 = _mm512_sub_pd(xv, _mm512_loadu_pd(mu[1].as_ptr().add(i)));
+                let r2 = _mm512_sub_pd(xv, _mm512_loadu_pd(mu[2].as_ptr().add(i)));
+                let r3 = _mm512_sub_pd(xv, _mm512_loadu_pd(mu[3].as_ptr().add(i)));
+                a0 = _mm512_add_pd(
+                    a0,
+                    _mm512_mul_pd(
+                        _mm512_mul_pd(r0, r0),
+                        _mm512_loadu_pd(iv[0].as_ptr().add(i)),
+                    ),
+                );
+                a1 = _mm512_add_pd(
+                    a1,
+                    _mm512_mul_pd(
+                        _mm512_mul_pd(r1, r1),
+                        _mm512_loadu_pd(iv[1].as_ptr().add(i)),
+                    ),
+                );
+                a2 = _mm512_add_pd(
+                    a2,
+                    _mm512_mul_pd(
+                        _mm512_mul_pd(r2, r2),
+                        _mm512_loadu_pd(iv[2].as_ptr().add(i)),
+                    ),
+                );
+                a3 = _mm512_add_pd(
+                    a3,
+                    _mm512_mul_pd(
+                        _mm512_mul_pd(r3, r3),
+                        _mm512_loadu_pd(iv[3].as_ptr().add(i)),
+                    ),
+                );
+            }
+            i += 8;
+        }
+        let half =
+            |a: __m512d| _mm256_add_pd(_mm512_castpd512_pd256(a), _mm512_extractf64x4_pd::<1>(a));
+        let (c0, c1, c2, c3) = (half(a0), half(a1), half(a2), half(a3));
+        // [c0_01, c1_01, c0_23, c1_23] and [c2_01, c3_01, c2_23, c3_23] (x_ij = x[i] + x[j]).
+        let ha = _mm256_hadd_pd(c0, c1);
+        let hb = _mm256_hadd_pd(c2, c3);
+        let r = _mm256_add_pd(
+            _mm256_permute2f128_pd::<0x20>(ha, hb),
+            _mm256_permute2f128_pd::<0x31>(ha, hb),
+        );
+        let mut q = [0.0f64; 4];
+        // SAFETY: `q` holds four f64.
+        unsafe { _mm256_storeu_pd(q.as_mut_ptr(), r) };
+        let mut out = [0.0f64; 4];
+        for g in 0..4 {
+            let mut tail = 0.0;
+            for k in body..n {
+                let r = x[k] - mu[g][k];
+                tail += r * r * iv[g][k];
+            }
+            out[g] = log_norm[g] - 0.5 * (q[g] + tail);
+        }
+        out
+    }
+
+    /// [`super::diag_rows_generic`] with the AVX-512 kernels (four diagonal states per pass).
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn diag_rows(
+        means: &nalgebra::DMatrix<f64>,
+        factors: &[super::Factor],
+        xt: &nalgebra::DMatrix<f64>,
+        out: &mut nalgebra::DMatrix<f64>,
+    ) {
+        use super::Factor;
+        let d = xt.nrows();
+        let s = factors.len();
+        let xs = xt.as_slice();
+        let ms = means.as_slice();
+        let os = out.as_mut_slice();
+        let diag: Vec<Option<(&[f64], f64)>> = factors
+            .iter()
+            .map(|f| match f {
+                Factor::Diagonal {
+                    inv_var, log_norm, ..
+                } => Some((inv_var.as_slice(), *log_norm)),
+                _ => None,
+            })
+            .collect();
+        for (t, col) in xs.chunks_exact(d.max(1)).enumerate() {
+            let o = &mut os[t * s..(t + 1) * s];
+            let mut j = 0;
+            while j + 4 <= s {
+                if let (Some(f0), Some(f1), Some(f2), Some(f3)) =
+                    (diag[j], diag[j + 1], diag[j + 2], diag[j + 3])
+                {
+                    let mu = |g: usize| &ms[(j + g) * d..(j + g + 1) * d];
+                    let v = four_states(
+                        col,
+                        [mu(0), mu(1), mu(2), mu(3)],
+                        [f0.0, f1.0, f2.0, f3.0],
+                        [f0.1, f1.1, f2.1, f3.1],
+                    );
+                    o[j..j + 4].copy_from_slice(&v);
+                    j += 4;
+                } else {
+                    break;
+                }
+            }
+            for (jj, f) in factors.iter().enumerate().skip(j) {
+                let mu = &ms[jj * d..(jj + 1) * d];
+                o[jj] = match f {
+                    Factor::Diagonal {
+                        inv_var, log_norm, ..
+                    } => log_norm - 0.5 * weighted_sq(col, mu, inv_var.as_slice()),
+                    Factor::Spherical {
+                        inv_var, log_norm, ..
+                    } => log_norm - 0.5 * sq_dist(col, mu) * inv_var,
+                    _ => continue,
+                };
+            }
+        }
+    }
 }
 
 fn diag_rows(means: &DMatrix<f64>, factors: &[Factor], xt: &DMatrix<f64>, out: &mut DMatrix<f64>) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked above). No FMA is enabled, so results are
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked above). No FMA is used, so results are
             // bit-identical to the generic path.
-            unsafe { diag_rows_avx2(means, factors, xt, out) };
+            unsafe { avx512::diag_rows(means, factors, xt, out) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above). No FMA is used, so results are
+            // bit-identical to the generic path.
+            unsafe { avx2::diag_rows(means, factors, xt, out) };
             return;
         }
     }

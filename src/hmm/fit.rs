@@ -303,3 +303,30 @@ pub fn em_step(
     let (next, _) = m_step(model, &stats, &c.settings)?;
     Ok((next, obj))
 }
+
+/// Exactly `n` EM iterations (E-step then M-step) from `model`, after one input check: no
+/// convergence test, no best-model bookkeeping. Returns the final model and the objective of the
+/// last E-step (i.e. of the model before the last M-step). Used by the benchmark to time one EM
+/// iteration on data where EM reaches its fixed point in two iterations.
+pub(crate) fn fixed_iterations(
+    model: &GaussianHmm,
+    sequences: &[DMatrix<f64>],
+    options: &FitOptions,
+    n: usize,
+) -> Result<(GaussianHmm, f64), HmmError> {
+    let o = FitOptions {
+        n_states: model.n_states(),
+        ..options.clone()
+    }
+    .covariance(model.covariance_kind())
+    .topology(model.topology());
+    let c = check(sequences, &o, Some(model.n_features()))?;
+    let mut model = model.clone();
+    let mut obj = f64::NAN;
+    for _ in 0..n {
+        let stats = e_step(&model, &c.cols, o.parallel)?;
+        obj = objective(&model, stats.log_likelihood, &c.settings);
+        model = m_step(&model, &stats, &c.settings)?.0;
+    }
+    Ok((model, obj))
+}

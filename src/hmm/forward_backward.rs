@@ -23,11 +23,10 @@ fn shifted(logb: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
     let mut shifts = Vec::with_capacity(t_len);
     for t in 0..t_len {
         let col = logb.column(t);
-        let m = col.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let m = if m.is_finite() { m } else { 0.0 };
+        let m = frame_shift(col.as_slice());
         shifts.push(m);
         for j in 0..s {
-            b[(j, t)] = (col[j] - m).exp();
+            b[(j, t)] = exp_shifted(col[j] - m);
         }
     }
     (b, shifts)
@@ -39,6 +38,69 @@ pub(crate) fn forward_loglik(
     startprob: &DVector<f64>,
     transmat: &DMatrix<f64>,
 ) -> f64 {
+    let r = match logb.nrows() {
+        1 => forward_fixed::<1>(logb, startprob, transmat),
+        2 => forward_fixed::<2>(logb, startprob, transmat),
+        3 => forward_fixed::<3>(logb, startprob, transmat),
+        4 => forward_fixed::<4>(logb, startprob, transmat),
+        5 => forward_fixed::<5>(logb, startprob, transmat),
+        6 => forward_fixed::<6>(logb, startprob, transmat),
+        8 => forward_fixed::<8>(logb, startprob, transmat),
+        _ => return forward_dyn(logb, startprob, transmat),
+    };
+    r.unwrap_or_else(|| log_forward(logb, startprob, transmat))
+}
+
+/// The scaled forward pass for a fixed number of states, arranged like [`scaled_fixed`] (exact
+/// power-of-two scales, one logarithm per sequence, pairwise sums); `None` where it underflows.
+#[inline(always)]
+fn forward_fixed<const S: usize>(
+    logb: &DMatrix<f64>,
+    startprob: &DVector<f64>,
+    transmat: &DMatrix<f64>,
+) -> Option<f64> {
+    let lb = logb.as_slice();
+    let a = fixed_transmat::<S>(transmat);
+    let mut alpha = [0.0f64; S];
+    alpha.copy_from_slice(startprob.as_slice());
+    // Every frame's maximum must be finite (else the log-space pass); exps before the recursion.
+    for col in lb.chunks_exact(S) {
+        if !col
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .is_finite()
+        {
+            return None;
+        }
+    }
+    let (b, shifts) = shifted_fixed::<S>(lb)?;
+    let mut e_sum: i64 = 0;
+    for (t, bt) in b.chunks_exact(S).enumerate() {
+        let bt: &[f64; S] = bt.try_into().ok()?;
+        let v = if t == 0 {
+            mul::<S>(&alpha, bt)
+        } else {
+            mul::<S>(&propagate::<S>(&alpha, &a), bt)
+        };
+        let (is, e) = pow2_scale(tree_sum::<S>(&v))?;
+        for j in 0..S {
+            alpha[j] = v[j] * is;
+        }
+        e_sum += e;
+    }
+    if shifts.is_empty() {
+        return Some(0.0);
+    }
+    Some(
+        shifts.iter().sum::<f64>()
+            + e_sum as f64 * std::f64::consts::LN_2
+            + tree_sum::<S>(&alpha).ln(),
+    )
+}
+
+/// The scaled forward pass for any number of states (reference for [`forward_fixed`]).
+fn forward_dyn(logb: &DMatrix<f64>, startprob: &DVector<f64>, transmat: &DMatrix<f64>) -> f64 {
     let (s, t_len) = logb.shape();
     if t_len == 0 {
         return 0.0;
@@ -62,7 +124,7 @@ pub(crate) fn forward_loglik(
                 let aj = &a[j * s..(j + 1) * s];
                 alpha.iter().zip(aj).map(|(x, y)| x * y).sum()
             };
-            let v = prior * (col[j] - m).exp();
+            let v = prior * exp_shifted(col[j] - m);
             next[j] = v;
             c += v;
         }
@@ -184,7 +246,244 @@ pub(crate) fn forward_backward(
     scaled(logb, startprob, transmat).or_else(|| forward_backward_log(logb, startprob, transmat))
 }
 
+/// `exp(x)` for a shifted log density (`x <= 0`): exactly 0 below -746, where `exp` underflows to 0
+/// anyway (skips the slow underflow path of libm; bit-identical results).
+#[inline(always)]
+pub(crate) fn exp_shifted(x: f64) -> f64 {
+    if x < -746.0 { 0.0 } else { x.exp() }
+}
+
+/// Max of a frame's log densities, 0 when it is not finite (the shift of `shifted`).
+#[inline(always)]
+fn frame_shift(col: &[f64]) -> f64 {
+    let m = col.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m.is_finite() { m } else { 0.0 }
+}
+
+/// `a[i][j]` = `transmat[(i, j)]`.
+#[inline(always)]
+fn fixed_transmat<const S: usize>(transmat: &DMatrix<f64>) -> [[f64; S]; S] {
+    let mut a = [[0.0f64; S]; S];
+    for i in 0..S {
+        for j in 0..S {
+            a[i][j] = transmat[(i, j)];
+        }
+    }
+    a
+}
+
+/// Pairwise sum `((v0 + v1) + (v2 + v3)) + ...` (a short dependency chain; fixed order).
+#[inline(always)]
+fn tree_sum<const S: usize>(v: &[f64; S]) -> f64 {
+    // The small cases spelled out (S is a constant: the match folds away); the loop below gives
+    // the same association for them.
+    match S {
+        0 => return 0.0,
+        1 => return v[0],
+        2 => return v[0] + v[1],
+        3 => return (v[0] + v[1]) + v[2],
+        4 => return (v[0] + v[1]) + (v[2] + v[3]),
+        _ => {}
+    }
+    let mut w = *v;
+    let mut n = S;
+    while n > 1 {
+        let half = n / 2;
+        for i in 0..half {
+            w[i] = w[2 * i] + w[2 * i + 1];
+        }
+        if n % 2 == 1 {
+            w[half] = w[n - 1];
+        }
+        n = half + n % 2;
+    }
+    if S == 0 { 0.0 } else { w[0] }
+}
+
+/// Element-wise product.
+#[inline(always)]
+fn mul<const S: usize>(x: &[f64; S], y: &[f64; S]) -> [f64; S] {
+    let mut out = [0.0f64; S];
+    for j in 0..S {
+        out[j] = x[j] * y[j];
+    }
+    out
+}
+
+/// `prior_j = sum_i alpha_i a_ij` (pairwise over i).
+#[inline(always)]
+fn propagate<const S: usize>(alpha: &[f64; S], a: &[[f64; S]; S]) -> [f64; S] {
+    let mut prior = [0.0f64; S];
+    for j in 0..S {
+        let mut terms = [0.0f64; S];
+        for i in 0..S {
+            terms[i] = alpha[i] * a[i][j];
+        }
+        prior[j] = tree_sum::<S>(&terms);
+    }
+    prior
+}
+
+/// For a positive normal finite `c = f 2^E` (f in [1, 2)): `(2^-E, E)`. Scaling by `2^-E` is exact.
+/// `None` for zero, subnormal, infinite or NaN `c` (the caller falls back to the log-space pass).
+#[inline(always)]
+fn pow2_scale(c: f64) -> Option<(f64, i64)> {
+    if !(c >= f64::MIN_POSITIVE && c.is_finite()) {
+        return None;
+    }
+    let biased = ((c.to_bits() >> 52) & 0x7ff) as i64;
+    if biased > 2045 {
+        return None;
+    }
+    Some((
+        f64::from_bits(((2046 - biased) as u64) << 52),
+        biased - 1023,
+    ))
+}
+
+/// Shifted emissions `exp(log b - m_t)` (frame-major) and shifts `m_t` of `S`-state log densities,
+/// `None` if any is NaN. `exp(0) = 1` exactly, so the maximum's exp is skipped.
+#[inline(always)]
+fn shifted_fixed<const S: usize>(lb: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let t_len = lb.len() / S;
+    let mut b = vec![0.0f64; S * t_len];
+    let mut shifts = vec![0.0f64; t_len];
+    for ((col, bt), sh) in lb
+        .chunks_exact(S)
+        .zip(b.chunks_exact_mut(S))
+        .zip(&mut shifts)
+    {
+        if col.iter().any(|v| v.is_nan()) {
+            return None;
+        }
+        let m = frame_shift(col);
+        for j in 0..S {
+            let x = col[j] - m;
+            bt[j] = if x == 0.0 { 1.0 } else { exp_shifted(x) };
+        }
+        *sh = m;
+    }
+    Some((b, shifts))
+}
+
+/// The scaled forward-backward for a fixed number of states `S` (the production path for up to 8
+/// states). Mathematically the same as [`scaled_dyn`], arranged for a short dependency chain per
+/// frame:
+/// - the per-frame scale is the power of two `2^E_t` with `c_t = f 2^E_t`, `f` in [1, 2), instead of
+///   `c_t` itself: scaling is exact (no division, no rounding) and `ln p(x) = sum_t m_t +
+///   (sum_t E_t) ln 2 + ln K` with `K = sum_i alpha_T(i)` needs one logarithm per sequence;
+///   `alpha` sums to [1, 2) in every frame, the same range as normalised probabilities;
+/// - the backward pass divides by the same scales, so `alpha_t . beta_t = K` for every t and the
+///   expected transitions are divided by `K` once;
+/// - the sums over states are pairwise (reassociation only);
+/// - `beta` is kept for two frames and `gamma` is written over `alpha`.
+#[inline(always)]
+fn scaled_fixed<const S: usize>(
+    logb: &DMatrix<f64>,
+    startprob: &DVector<f64>,
+    transmat: &DMatrix<f64>,
+) -> Option<Posteriors> {
+    let t_len = logb.ncols();
+    let lb = logb.as_slice();
+    let a = fixed_transmat::<S>(transmat);
+    let mut pi = [0.0f64; S];
+    pi.copy_from_slice(startprob.as_slice());
+    // The shifted emissions first (independent exps, off the recursion's critical path).
+    let (b, shifts) = shifted_fixed::<S>(lb)?;
+    // alpha (then gamma), frame-major, and the exact inverse scales 2^-E_t.
+    let mut alpha = vec![0.0f64; S * t_len];
+    let mut inv_scale = vec![0.0f64; t_len];
+    let mut e_sum: i64 = 0;
+    let mut prev = pi;
+    for t in 0..t_len {
+        let bt: &[f64; S] = b[t * S..(t + 1) * S].try_into().ok()?;
+        let v = if t == 0 {
+            mul::<S>(&pi, bt)
+        } else {
+            mul::<S>(&propagate::<S>(&prev, &a), bt)
+        };
+        let (is, e) = pow2_scale(tree_sum::<S>(&v))?;
+        for j in 0..S {
+            prev[j] = v[j] * is;
+        }
+        alpha[t * S..(t + 1) * S].copy_from_slice(&prev);
+        inv_scale[t] = is;
+        e_sum += e;
+    }
+    let k = tree_sum::<S>(&prev);
+    let ll = shifts.iter().sum::<f64>() + e_sum as f64 * std::f64::consts::LN_2 + k.ln();
+    // gamma_t = normalise(alpha_t * beta_t), written over alpha_t once beta_t is known.
+    let normalise = |g: &mut [f64], beta: &[f64; S]| -> Option<()> {
+        let mut sum = 0.0;
+        for (gj, bj) in g.iter_mut().zip(beta) {
+            *gj *= bj;
+            sum += *gj;
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / sum;
+        g.iter_mut().for_each(|gj| *gj *= inv);
+        Some(())
+    };
+    let mut beta = [1.0f64; S];
+    let mut xi = [[0.0f64; S]; S];
+    for t in (0..t_len.saturating_sub(1)).rev() {
+        let is = inv_scale[t + 1];
+        let mut tmp = [0.0f64; S];
+        for j in 0..S {
+            tmp[j] = b[(t + 1) * S + j] * beta[j] * is;
+        }
+        normalise(&mut alpha[(t + 1) * S..(t + 2) * S], &beta)?;
+        let mut next = [0.0f64; S];
+        for i in 0..S {
+            let ai = alpha[t * S + i];
+            let mut terms = [0.0f64; S];
+            for j in 0..S {
+                let v = a[i][j] * tmp[j];
+                terms[j] = v;
+                xi[i][j] += ai * v;
+            }
+            next[i] = tree_sum::<S>(&terms);
+        }
+        beta = next;
+    }
+    normalise(&mut alpha[..S], &beta)?;
+    let mut xi_sum = DMatrix::zeros(S, S);
+    for i in 0..S {
+        for j in 0..S {
+            xi_sum[(i, j)] = xi[i][j] / k;
+        }
+    }
+    Some(Posteriors {
+        log_likelihood: ll,
+        gamma: DMatrix::from_vec(S, t_len, alpha),
+        xi_sum,
+    })
+}
+
 fn scaled(
+    logb: &DMatrix<f64>,
+    startprob: &DVector<f64>,
+    transmat: &DMatrix<f64>,
+) -> Option<Posteriors> {
+    if logb.ncols() == 0 {
+        return None;
+    }
+    match logb.nrows() {
+        1 => scaled_fixed::<1>(logb, startprob, transmat),
+        2 => scaled_fixed::<2>(logb, startprob, transmat),
+        3 => scaled_fixed::<3>(logb, startprob, transmat),
+        4 => scaled_fixed::<4>(logb, startprob, transmat),
+        5 => scaled_fixed::<5>(logb, startprob, transmat),
+        6 => scaled_fixed::<6>(logb, startprob, transmat),
+        8 => scaled_fixed::<8>(logb, startprob, transmat),
+        _ => scaled_dyn(logb, startprob, transmat),
+    }
+}
+
+/// The scaled forward-backward for any number of states (reference for [`scaled_fixed`]).
+fn scaled_dyn(
     logb: &DMatrix<f64>,
     startprob: &DVector<f64>,
     transmat: &DMatrix<f64>,

@@ -64,6 +64,17 @@ pub mod kernels {
     ) -> f64 {
         super::forward_backward::forward_loglik(logb, startprob, transmat)
     }
+
+    /// Exactly `n` EM iterations (E-step + M-step, no convergence test) from `model`; returns the
+    /// final model and the objective of the last E-step. For timing one EM iteration.
+    pub fn em_iterations(
+        model: &super::GaussianHmm,
+        sequences: &[DMatrix<f64>],
+        options: &super::FitOptions,
+        n: usize,
+    ) -> Result<(super::GaussianHmm, f64), super::HmmError> {
+        super::fit::fixed_iterations(model, sequences, options, n)
+    }
 }
 
 #[cfg(test)]

@@ -303,10 +303,14 @@ fn serde_round_trip_and_corruption() {
         let json = serde_json::to_string(&m).unwrap();
         let back: GaussianHmm = serde_json::from_str(&json).unwrap();
         let x = samples(&m, 1, 30, 1);
-        assert_eq!(
+        // serde_json's default float parser is not always correctly rounded (its
+        // `float_roundtrip` feature is off), so means and full covariances can come back an ulp
+        // off: compare scores to rounding, not bit for bit.
+        let (a, b) = (
             m.log_likelihood(&x[0]).unwrap(),
-            back.log_likelihood(&x[0]).unwrap()
+            back.log_likelihood(&x[0]).unwrap(),
         );
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{kind}: {a} vs {b}");
     }
     let m = planted(CovarianceKind::Diagonal, Topology::Cyclic, 3, 4);
     let json = serde_json::to_string(&m).unwrap();
