@@ -65,7 +65,9 @@ pub fn line_chart(axes: &Axes, series: &[Series]) -> String {
         escape(&axes.title)
     );
     let x_ticks: Vec<f64> = if axes.integer_x {
-        (x0.ceil() as i64..=x1.floor() as i64).map(|i| i as f64).collect()
+        (x0.ceil() as i64..=x1.floor() as i64)
+            .map(|i| i as f64)
+            .collect()
     } else {
         (0..=5).map(|i| x0 + (x1 - x0) * i as f64 / 5.0).collect()
     };
@@ -186,7 +188,8 @@ pub fn heat_map(title: &str, rows: &[String], columns: &[String], counts: &[Vec<
     let cell = 44.0;
     let left = 110.0;
     let top = 80.0;
-    let width = (left + cell * columns.len() as f64 + 20.0).max(24.0 + 8.5 * title.chars().count() as f64);
+    let width =
+        (left + cell * columns.len() as f64 + 20.0).max(24.0 + 8.5 * title.chars().count() as f64);
     let height = top + cell * rows.len() as f64 + 40.0;
     let max = counts.iter().flatten().copied().max().unwrap_or(1).max(1) as f64;
     let mut svg = String::new();

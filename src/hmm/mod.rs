@@ -30,7 +30,7 @@ mod topology;
 mod viterbi;
 mod weighted;
 
-pub use conditional::frame_log_likelihoods;
+pub use conditional::{conditional_log_likelihoods, frame_log_likelihoods};
 pub use covariance::{Covariance, CovarianceKind};
 pub use error::HmmError;
 pub use fit::{em_step, fit, fit_from};
@@ -43,7 +43,7 @@ pub use report::{
 pub use sample::Sample;
 pub use topology::Topology;
 pub use viterbi::Viterbi;
-pub use weighted::{conditional_log_likelihoods, weighted_emission_log_densities};
+pub use weighted::weighted_emission_log_densities;
 
 /// Oracles and kernels exposed for tests and benchmarks.
 pub mod kernels {
@@ -65,6 +65,17 @@ pub mod kernels {
         transmat: &DMatrix<f64>,
     ) -> f64 {
         super::forward_backward::forward_loglik(logb, startprob, transmat)
+    }
+
+    /// Exactly `n` EM iterations (E-step + M-step, no convergence test) from `model`; returns the
+    /// final model and the objective of the last E-step. For timing one EM iteration.
+    pub fn em_iterations(
+        model: &super::GaussianHmm,
+        sequences: &[DMatrix<f64>],
+        options: &super::FitOptions,
+        n: usize,
+    ) -> Result<(super::GaussianHmm, f64), super::HmmError> {
+        super::fit::fixed_iterations(model, sequences, options, n)
     }
 }
 

@@ -1,7 +1,6 @@
 //! Stream-weighted scoring: each feature's log density counts `w_d` times (HTK stream weights), so
 //! informative joints can weigh more than noisy ones. Diagonal and spherical models only.
 
-use super::logsumexp::logsumexp;
 use super::{Covariance, GaussianHmm, HmmError};
 use nalgebra::{DMatrix, DVector};
 
@@ -56,44 +55,10 @@ pub fn weighted_emission_log_densities(
     Ok(out)
 }
 
-/// `log p(x_t | x_<t)` from a frames × states matrix of emission log densities (log-space forward).
-pub fn conditional_log_likelihoods(
-    log_densities: &DMatrix<f64>,
-    startprob: &DVector<f64>,
-    transmat: &DMatrix<f64>,
-) -> Vec<f64> {
-    let (frames, states) = log_densities.shape();
-    let log_transmat = transmat.map(f64::ln);
-    let mut log_alpha: Vec<f64> = startprob.iter().map(|p| p.ln()).collect();
-    let mut terms = vec![0.0; states];
-    let mut next = vec![0.0; states];
-    let mut out = Vec::with_capacity(frames);
-    for t in 0..frames {
-        if t > 0 {
-            for (j, slot) in next.iter_mut().enumerate() {
-                for (i, term) in terms.iter_mut().enumerate() {
-                    *term = log_alpha[i] + log_transmat[(i, j)];
-                }
-                *slot = logsumexp(&terms);
-            }
-            log_alpha.copy_from_slice(&next);
-        }
-        for (j, a) in log_alpha.iter_mut().enumerate() {
-            *a += log_densities[(t, j)];
-        }
-        let total = logsumexp(&log_alpha);
-        out.push(total);
-        if total.is_finite() {
-            log_alpha.iter_mut().for_each(|a| *a -= total);
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hmm::{FitOptions, fit};
+    use crate::hmm::{FitOptions, conditional_log_likelihoods, fit};
 
     #[test]
     fn unit_weights_give_the_plain_densities() {

@@ -5,7 +5,9 @@ use super::error::ModelError;
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
 use crate::generation::{GaitStyle, GenerationInput};
 use crate::hmm::{FitReport, GaussianHmm};
-use crate::hmm::{conditional_log_likelihoods, weighted_emission_log_densities};
+use crate::hmm::{
+    conditional_log_likelihoods, frame_log_likelihoods, weighted_emission_log_densities,
+};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -128,18 +130,20 @@ impl SubjectModel {
     /// scale (weighted by joint when the model has weights).
     pub fn frame_log_likelihoods(&self, raw: &DMatrix<f64>) -> Result<Vec<f64>, ModelError> {
         let (y, residual) = self.to_model_space(raw)?;
-        let log_densities = match &self.weights {
-            Some(weights) => weighted_emission_log_densities(&self.hmm, &y, weights)?,
-            None => self.hmm.emission_log_densities(&y)?,
+        let conditionals = match &self.weights {
+            Some(weights) => conditional_log_likelihoods(
+                &weighted_emission_log_densities(&self.hmm, &y, weights)?,
+                self.hmm.startprob(),
+                self.hmm.transmat(),
+            ),
+            None => frame_log_likelihoods(&self.hmm, &y)?,
         };
         let jacobian = self.normalisation.log_jacobian_per_frame();
-        Ok(
-            conditional_log_likelihoods(&log_densities, self.hmm.startprob(), self.hmm.transmat())
-                .into_iter()
-                .zip(residual)
-                .map(|(value, residual)| value + residual + jacobian)
-                .collect(),
-        )
+        Ok(conditionals
+            .into_iter()
+            .zip(residual)
+            .map(|(value, residual)| value + residual + jacobian)
+            .collect())
     }
 
     /// Scores raw features (rows = frames in this model's layout).
