@@ -48,7 +48,7 @@ fn forward_conditionals(
     startprob: &DVector<f64>,
     transmat: &DMatrix<f64>,
 ) -> Vec<f64> {
-    let frames = if states == 0 { 0 } else { lb.len() / states };
+    let frames = lb.len().checked_div(states).unwrap_or(0);
     let log_transmat = transmat.map(f64::ln);
     let mut log_alpha: Vec<f64> = startprob.iter().map(|p| p.ln()).collect();
     let mut terms = vec![0.0; states];
