@@ -91,6 +91,9 @@ pub fn our_configurations() -> Vec<Configuration> {
             "global scaling",
             with(&|c| c.scaling = crate::features::Scaling::Global),
         ),
+        hmm("PCA 10 components", with(&|c| c.pca_components = Some(10))),
+        hmm("PCA 20 components", with(&|c| c.pca_components = Some(20))),
+        hmm("joint weighting", with(&|c| c.joint_weighting = true)),
     ]
 }
 
