@@ -7,6 +7,9 @@
 pub mod evaluation;
 pub mod features;
 pub mod hmm;
+pub mod http;
 pub mod mocap;
 pub mod model;
 pub mod recognition;
+pub mod service;
+pub mod store;

@@ -1,0 +1,463 @@
+//! `/v1/subjects`: create, list, get, erase; samples; model versions.
+
+use super::AppState;
+use super::auth::{Auth, RequestId};
+use super::error::{ApiResult, Problem, problem_for};
+use super::upload::{UploadRejection, WalkForm, read_walk_parts};
+use crate::service::{CreateSubject, Quality, SampleUpload, rfc3339};
+use crate::store::{ModelRow, SampleRow, SubjectRow};
+use axum::Json;
+use axum::extract::{Multipart, Path, Query, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+/// Subject routes.
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(create_subject, list_subjects))
+        .routes(routes!(get_subject, delete_subject))
+        .routes(routes!(list_models))
+        .routes(routes!(get_model))
+        .routes(routes!(activate_model))
+}
+
+/// Sample routes (their own body limit).
+pub fn samples_router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(upload_samples, list_samples))
+        .routes(routes!(delete_sample))
+}
+
+/// A subject to enroll.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+struct NewSubjectBody {
+    /// Caller-chosen id: 1 to 64 of `A-Z a-z 0-9 . _ -`.
+    #[schema(min_length = 1, max_length = 64, pattern = "^[A-Za-z0-9._-]{1,64}$")]
+    id: String,
+    /// Display name.
+    #[schema(min_length = 1, max_length = 200)]
+    display_name: String,
+    /// Reference to the consent record held by the operator.
+    #[schema(min_length = 1, max_length = 200)]
+    consent_ref: String,
+    /// Date after which the subject is erased automatically.
+    #[schema(format = Date)]
+    retain_until: Option<String>,
+}
+
+/// An enrolled subject.
+#[derive(Debug, Serialize, ToSchema)]
+pub(super) struct SubjectView {
+    id: String,
+    display_name: String,
+    consent_ref: String,
+    #[schema(format = Date)]
+    retain_until: Option<String>,
+    #[schema(format = DateTime)]
+    created_at: String,
+    /// Stored samples.
+    samples: i64,
+    /// Whether a skeleton is stored (AMC-only uploads possible).
+    has_skeleton: bool,
+    /// The model version that serves, when trained.
+    active_version: Option<i64>,
+}
+
+impl From<SubjectRow> for SubjectView {
+    fn from(row: SubjectRow) -> Self {
+        SubjectView {
+            id: row.id,
+            display_name: row.display_name,
+            consent_ref: row.consent_ref,
+            retain_until: row.retain_until,
+            created_at: rfc3339(row.created_at),
+            samples: row.samples,
+            has_skeleton: row.has_skeleton,
+            active_version: row.active_version,
+        }
+    }
+}
+
+/// One page of subjects.
+#[derive(Debug, Serialize, ToSchema)]
+struct SubjectList {
+    subjects: Vec<SubjectView>,
+    /// Pass as `cursor` for the next page; absent on the last page.
+    next_cursor: Option<String>,
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+struct ListQuery {
+    /// `next_cursor` of the previous page.
+    cursor: Option<String>,
+    /// Page size, 1 to 100 (default 20).
+    #[param(minimum = 1, maximum = 100)]
+    limit: Option<u32>,
+}
+
+/// What an erasure removed.
+#[derive(Debug, Serialize, ToSchema)]
+struct ErasureView {
+    subject_id: String,
+    /// Samples deleted.
+    samples: u64,
+    /// Model versions deleted.
+    model_versions: u64,
+    /// Training jobs deleted (running ones are cancelled).
+    jobs: u64,
+    /// Whether the active model was dropped from the in-memory registry.
+    registry_entry: bool,
+}
+
+#[utoipa::path(post, path = "/v1/subjects", tag = "subjects",
+    request_body = NewSubjectBody,
+    params(("Idempotency-Key" = Option<String>, Header, description = "Makes retries safe")),
+    responses(
+        (status = 201, description = "Enrolled", body = SubjectView,
+            headers(("location" = String, description = "The subject's URL"))),
+        (status = 409, description = "The id is taken", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid fields", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["enroll"])))]
+async fn create_subject(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    request_id: RequestId,
+    Json(body): Json<NewSubjectBody>,
+) -> ApiResult<Response> {
+    let row = state
+        .service
+        .create_subject(
+            &who,
+            CreateSubject {
+                id: body.id,
+                display_name: body.display_name,
+                consent_ref: body.consent_ref,
+                retain_until: body.retain_until,
+            },
+            request_id.as_deref(),
+        )
+        .await?;
+    let location = format!("/v1/subjects/{}", row.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(SubjectView::from(row)),
+    )
+        .into_response())
+}
+
+#[utoipa::path(get, path = "/v1/subjects", tag = "subjects", params(ListQuery),
+    responses((status = 200, description = "A page of subjects in id order", body = SubjectList)),
+    security(("bearer" = ["read"])))]
+async fn list_subjects(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Query(query): Query<ListQuery>,
+) -> ApiResult<Json<SubjectList>> {
+    let page = state
+        .service
+        .subjects(
+            &who,
+            query.cursor.as_deref(),
+            query.limit.unwrap_or(20) as usize,
+        )
+        .await?;
+    Ok(Json(SubjectList {
+        subjects: page.subjects.into_iter().map(SubjectView::from).collect(),
+        next_cursor: page.next_cursor,
+    }))
+}
+
+#[utoipa::path(get, path = "/v1/subjects/{subject_id}", tag = "subjects",
+    params(("subject_id" = String, Path)),
+    responses(
+        (status = 200, description = "The subject", body = SubjectView),
+        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["read"])))]
+async fn get_subject(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Path(subject_id): Path<String>,
+) -> ApiResult<Json<SubjectView>> {
+    Ok(Json(state.service.subject(&who, &subject_id).await?.into()))
+}
+
+#[utoipa::path(delete, path = "/v1/subjects/{subject_id}", tag = "subjects",
+    params(("subject_id" = String, Path)),
+    responses(
+        (status = 200, description = "Erased: samples, every model version, jobs, cached state", body = ErasureView),
+        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["enroll"])))]
+async fn delete_subject(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    request_id: RequestId,
+    Path(subject_id): Path<String>,
+) -> ApiResult<Json<ErasureView>> {
+    let (erased, cached) = state
+        .service
+        .delete_subject(&who, &subject_id, request_id.as_deref())
+        .await?;
+    Ok(Json(ErasureView {
+        subject_id,
+        samples: erased.samples,
+        model_versions: erased.models,
+        jobs: erased.jobs,
+        registry_entry: cached,
+    }))
+}
+
+/// A stored sample and its quality report.
+#[derive(Debug, Serialize, ToSchema)]
+struct SampleView {
+    id: String,
+    subject_id: String,
+    #[schema(format = DateTime)]
+    created_at: String,
+    frames: i64,
+    quality: Quality,
+    /// The uploaded file's name (uploads only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file_name: Option<String>,
+}
+
+fn sample_view(row: SampleRow, file_name: Option<String>) -> SampleView {
+    let quality = serde_json::from_str(&row.quality_json).unwrap_or(Quality {
+        frames: row.frames as usize,
+        duration_s: 0.0,
+        frame_rate_hz: 0.0,
+        channels: 0,
+        layout_ok: true,
+        warnings: Vec::new(),
+    });
+    SampleView {
+        id: row.id,
+        subject_id: row.subject_id,
+        created_at: rfc3339(row.created_at),
+        frames: row.frames,
+        quality,
+        file_name,
+    }
+}
+
+/// A file that was not stored, and why.
+#[derive(Debug, Serialize, ToSchema)]
+struct RejectedFile {
+    file_name: String,
+    problem: Problem,
+}
+
+/// Per-file results of an upload.
+#[derive(Debug, Serialize, ToSchema)]
+struct UploadResult {
+    /// Files stored as samples.
+    samples: Vec<SampleView>,
+    /// Files refused.
+    rejected: Vec<RejectedFile>,
+}
+
+#[derive(Debug, Serialize, ToSchema)]
+struct SampleList {
+    samples: Vec<SampleView>,
+}
+
+#[utoipa::path(post, path = "/v1/subjects/{subject_id}/samples", tag = "samples",
+    params(("subject_id" = String, Path),
+        ("Idempotency-Key" = Option<String>, Header, description = "Makes retries safe")),
+    request_body(content = WalkForm, content_type = "multipart/form-data",
+        description = "`asf` (optional when a skeleton is stored) and one or more `amc` parts; plain or gzip"),
+    responses(
+        (status = 201, description = "At least one sample stored; per-file results", body = UploadResult),
+        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "No file could be stored; `line`/`column` locate the error", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["enroll"])))]
+async fn upload_samples(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    request_id: RequestId,
+    Path(subject_id): Path<String>,
+    multipart: Multipart,
+) -> Result<Response, UploadRejection> {
+    let parts = read_walk_parts(multipart).await?;
+    let outcome = state
+        .service
+        .upload_samples(
+            &who,
+            &subject_id,
+            SampleUpload {
+                asf: parts.asf,
+                amcs: parts.amcs,
+            },
+            request_id.as_deref(),
+        )
+        .await?;
+    if outcome.created.is_empty()
+        && let Some((_, error)) = outcome.rejected.into_iter().next()
+    {
+        return Err(error.into());
+    }
+    let result = UploadResult {
+        samples: outcome
+            .created
+            .into_iter()
+            .map(|s| {
+                let mut view = sample_view(s.row, Some(s.file_name));
+                view.quality = s.quality;
+                view
+            })
+            .collect(),
+        rejected: outcome
+            .rejected
+            .into_iter()
+            .map(|(file_name, error)| RejectedFile {
+                file_name,
+                problem: problem_for(&error),
+            })
+            .collect(),
+    };
+    Ok((StatusCode::CREATED, Json(result)).into_response())
+}
+
+#[utoipa::path(get, path = "/v1/subjects/{subject_id}/samples", tag = "samples",
+    params(("subject_id" = String, Path)),
+    responses(
+        (status = 200, description = "The subject's samples, oldest first", body = SampleList),
+        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["read"])))]
+async fn list_samples(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Path(subject_id): Path<String>,
+) -> ApiResult<Json<SampleList>> {
+    let rows = state.service.samples(&who, &subject_id).await?;
+    Ok(Json(SampleList {
+        samples: rows.into_iter().map(|r| sample_view(r, None)).collect(),
+    }))
+}
+
+#[utoipa::path(delete, path = "/v1/subjects/{subject_id}/samples/{sample_id}", tag = "samples",
+    params(("subject_id" = String, Path), ("sample_id" = String, Path)),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No such sample", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["enroll"])))]
+async fn delete_sample(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    request_id: RequestId,
+    Path((subject_id, sample_id)): Path<(String, String)>,
+) -> ApiResult<StatusCode> {
+    state
+        .service
+        .delete_sample(&who, &subject_id, &sample_id, request_id.as_deref())
+        .await?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// One immutable model version.
+#[derive(Debug, Serialize, ToSchema)]
+struct ModelView {
+    subject_id: String,
+    version: i64,
+    /// Whether this version serves.
+    active: bool,
+    #[schema(format = DateTime)]
+    created_at: String,
+    /// Feature extraction and HMM settings that produced it.
+    pipeline: String,
+    /// Samples it was trained on.
+    sample_ids: Vec<String>,
+    /// The EM fit report.
+    #[schema(value_type = Object)]
+    fit_report: serde_json::Value,
+}
+
+fn model_view(row: ModelRow, active: Option<i64>) -> ModelView {
+    ModelView {
+        active: active == Some(row.version),
+        subject_id: row.subject_id,
+        version: row.version,
+        created_at: rfc3339(row.created_at),
+        pipeline: row.pipeline,
+        sample_ids: serde_json::from_str(&row.sample_ids).unwrap_or_default(),
+        fit_report: serde_json::from_str(&row.fit_report_json).unwrap_or_default(),
+    }
+}
+
+#[derive(Debug, Serialize, ToSchema)]
+struct ModelList {
+    active_version: Option<i64>,
+    models: Vec<ModelView>,
+}
+
+#[utoipa::path(get, path = "/v1/subjects/{subject_id}/models", tag = "models",
+    params(("subject_id" = String, Path)),
+    responses(
+        (status = 200, description = "Every version, oldest first", body = ModelList),
+        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["read"])))]
+async fn list_models(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Path(subject_id): Path<String>,
+) -> ApiResult<Json<ModelList>> {
+    let (subject, rows) = state.service.models(&who, &subject_id).await?;
+    Ok(Json(ModelList {
+        active_version: subject.active_version,
+        models: rows
+            .into_iter()
+            .map(|r| model_view(r, subject.active_version))
+            .collect(),
+    }))
+}
+
+#[utoipa::path(get, path = "/v1/subjects/{subject_id}/models/{version}", tag = "models",
+    params(("subject_id" = String, Path), ("version" = i64, Path)),
+    responses(
+        (status = 200, description = "The version and its fit report", body = ModelView),
+        (status = 404, description = "No such version", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["read"])))]
+async fn get_model(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Path((subject_id, version)): Path<(String, i64)>,
+) -> ApiResult<Json<ModelView>> {
+    let (subject, row) = state.service.model(&who, &subject_id, version).await?;
+    Ok(Json(model_view(row, subject.active_version)))
+}
+
+#[utoipa::path(post, path = "/v1/subjects/{subject_id}/models/{version}/activate", tag = "models",
+    params(("subject_id" = String, Path), ("version" = i64, Path)),
+    responses(
+        (status = 200, description = "The version now serves", body = ModelView),
+        (status = 404, description = "No such version", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["enroll"])))]
+async fn activate_model(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    request_id: RequestId,
+    Path((subject_id, version)): Path<(String, i64)>,
+) -> ApiResult<Json<ModelView>> {
+    state
+        .service
+        .activate_model(&who, &subject_id, version, request_id.as_deref())
+        .await?;
+    let (subject, row) = state.service.model(&who, &subject_id, version).await?;
+    Ok(Json(model_view(row, subject.active_version)))
+}

@@ -1,0 +1,253 @@
+//! The service layer: everything the HTTP server (and the CLI) does, without HTTP.
+//!
+//! It owns the store, the in-memory registry of active models, the key ring, the rate limiter,
+//! the bounded CPU pools, and the training jobs. CPU-heavy work (parsing uploads, training,
+//! scoring) runs on the pools, never on the async runtime.
+
+mod bundle;
+mod error;
+mod idempotency;
+mod keys;
+mod limits;
+mod recognition;
+mod registry;
+mod subjects;
+mod time;
+mod training;
+mod walks;
+
+pub use bundle::{BUNDLE_FORMAT, Bundle};
+pub use error::ServiceError;
+pub use idempotency::{IdempotencyOutcome, StoredAnswer};
+pub use keys::{KeyInfo, KeyRing, NewKey, Principal, Scope, hash_key};
+pub use limits::{CpuPool, RateLimiter};
+pub use recognition::{IdentifyRequest, RankedCandidate, Recognition, VerifyOutcome};
+pub use registry::{Gallery, RegisteredModel, Registry};
+pub use subjects::{CreateSubject, SampleUpload, SubjectPage, UploadOutcome, UploadedSample};
+pub use time::{now_ms, random_hex, rfc3339, today};
+pub use training::{JobState, pipeline_id};
+pub use walks::{Quality, WalkLimits};
+
+use crate::model::{SubjectModel, TrainConfig};
+use crate::store::{AuditRow, Store};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Settings of the service layer.
+#[derive(Debug, Clone)]
+pub struct ServiceConfig {
+    /// Database URL (`sqlite://file?mode=rwc`, `postgres://...`).
+    pub database_url: String,
+    /// Limits on uploaded walks.
+    pub walks: WalkLimits,
+    /// How models are trained.
+    pub train: TrainConfig,
+    /// Threads scoring and parsing uploads at once.
+    pub cpu_workers: usize,
+    /// Requests that may wait for a CPU thread before the server answers 503.
+    pub cpu_queue: usize,
+    /// Training jobs running at once.
+    pub train_workers: usize,
+    /// Training jobs that may wait.
+    pub train_queue: usize,
+    /// Sustained requests per second per key (0 = unlimited).
+    pub rate_per_s: f64,
+    /// Burst per key.
+    pub rate_burst: u32,
+    /// Retry-After sent with 503 when saturated.
+    pub busy_retry_after_s: u64,
+    /// A key text to register as the first admin key when the store has no key at all.
+    pub bootstrap_admin_key: Option<String>,
+}
+
+impl ServiceConfig {
+    /// Defaults for a database URL: pools sized to the machine, 20 requests/s per key.
+    pub fn new(database_url: impl Into<String>) -> ServiceConfig {
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        ServiceConfig {
+            database_url: database_url.into(),
+            walks: WalkLimits::default(),
+            train: TrainConfig::default(),
+            cpu_workers: cores,
+            cpu_queue: 64,
+            train_workers: 1,
+            train_queue: 16,
+            rate_per_s: 20.0,
+            rate_burst: 40,
+            busy_retry_after_s: 2,
+            bootstrap_admin_key: None,
+        }
+    }
+}
+
+/// The running service; share it as `Arc<Service>`.
+#[derive(Debug)]
+pub struct Service {
+    store: Store,
+    config: ServiceConfig,
+    registry: Registry,
+    keys: KeyRing,
+    limiter: RateLimiter,
+    cpu: CpuPool,
+    training: CpuPool,
+    /// Serialises the writes that change the registry (model commits, erasure, import).
+    registry_writes: tokio::sync::Mutex<()>,
+    ready: AtomicBool,
+}
+
+impl Service {
+    /// Connects, migrates, loads keys and the registry, fails interrupted jobs; ready on return.
+    pub async fn open(config: ServiceConfig) -> Result<Arc<Service>, ServiceError> {
+        let store = Store::connect(&config.database_url).await?;
+        store.migrate().await?;
+        let interrupted = store.fail_interrupted_jobs(now_ms()).await?;
+        if interrupted > 0 {
+            tracing::warn!(interrupted, "training jobs interrupted by a restart marked failed");
+        }
+        let service = Service {
+            limiter: RateLimiter::new(config.rate_per_s, config.rate_burst),
+            cpu: CpuPool::new(
+                "cpu",
+                config.cpu_workers,
+                config.cpu_queue,
+                config.busy_retry_after_s,
+            ),
+            training: CpuPool::new(
+                "training",
+                config.train_workers,
+                config.train_queue,
+                config.busy_retry_after_s.max(5),
+            ),
+            registry: Registry::default(),
+            keys: KeyRing::default(),
+            registry_writes: tokio::sync::Mutex::new(()),
+            ready: AtomicBool::new(false),
+            store,
+            config,
+        };
+        service.keys.load(&service.store).await?;
+        if let Some(text) = service.config.bootstrap_admin_key.clone()
+            && service.keys.is_empty()
+        {
+            let info = service
+                .keys
+                .adopt(&service.store, "bootstrap", &[Scope::Admin], &text)
+                .await?;
+            tracing::info!(key_id = %info.id, "registered the bootstrap admin key");
+        }
+        service.load_registry().await?;
+        service.ready.store(true, Ordering::SeqCst);
+        Ok(Arc::new(service))
+    }
+
+    async fn load_registry(&self) -> Result<(), ServiceError> {
+        let rows = self.store.active_models().await?;
+        let mut models = Vec::with_capacity(rows.len());
+        for row in rows {
+            match SubjectModel::from_json(&row.model_json) {
+                Ok(mut model) => {
+                    model.subject = row.subject_id.clone();
+                    models.push(Arc::new(RegisteredModel {
+                        subject_id: row.subject_id,
+                        version: row.version,
+                        pipeline: row.pipeline,
+                        model,
+                    }));
+                }
+                Err(error) => tracing::error!(
+                    subject_id = %row.subject_id, version = row.version, %error,
+                    "stored model cannot be read; the subject is not in the registry"
+                ),
+            }
+        }
+        tracing::info!(models = models.len(), "registry loaded");
+        self.registry.replace(models);
+        Ok(())
+    }
+
+    /// The store.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &ServiceConfig {
+        &self.config
+    }
+
+    /// The registry of active models.
+    pub fn registry(&self) -> &Registry {
+        &self.registry
+    }
+
+    /// The key ring.
+    pub fn keys(&self) -> &KeyRing {
+        &self.keys
+    }
+
+    /// Whether the service accepts traffic (migrated, loaded, not shutting down).
+    pub fn is_ready(&self) -> bool {
+        self.ready.load(Ordering::SeqCst)
+    }
+
+    /// Stops reporting ready (at the start of a graceful shutdown).
+    pub fn set_draining(&self) {
+        self.ready.store(false, Ordering::SeqCst);
+    }
+
+    /// Checks a presented key and takes a token from its rate limit.
+    pub fn authenticate(&self, key_text: &str) -> Result<Principal, ServiceError> {
+        let principal = self.keys.authenticate(key_text)?;
+        self.limiter.check(&principal.key_id)?;
+        Ok(principal)
+    }
+
+    /// Appends an audit event; a failure is logged, never shown to the caller.
+    pub async fn audit(
+        &self,
+        actor: &str,
+        action: &str,
+        subject_id: Option<&str>,
+        request_id: Option<&str>,
+        outcome: &str,
+    ) {
+        let row = AuditRow {
+            id: random_hex(12),
+            at: now_ms(),
+            actor: actor.to_string(),
+            action: action.to_string(),
+            subject_id: subject_id.map(str::to_string),
+            request_id: request_id.map(str::to_string),
+            outcome: outcome.to_string(),
+        };
+        if let Err(error) = self.store.insert_audit(&row).await {
+            tracing::error!(%error, action, "audit event could not be stored");
+        }
+    }
+
+    /// Audit events, newest first.
+    pub async fn audit_page(
+        &self,
+        before: Option<i64>,
+        limit: i64,
+    ) -> Result<Vec<AuditRow>, ServiceError> {
+        Ok(self
+            .store
+            .audit_page(before.unwrap_or(i64::MAX), limit.clamp(1, 500))
+            .await?)
+    }
+
+    /// Erases every subject whose retention date has passed; returns their number.
+    pub async fn enforce_retention(&self) -> Result<usize, ServiceError> {
+        let expired = self.store.expired_subjects(&today()).await?;
+        for id in &expired {
+            self.erase_subject("retention", id, None).await?;
+        }
+        Ok(expired.len())
+    }
+
+    /// Closes the database.
+    pub async fn close(&self) {
+        self.store.close().await;
+    }
+}

@@ -1,0 +1,239 @@
+//! Identify (1:N) and verify (1:1) a walk against the registry, on the CPU pool.
+
+use super::error::ServiceError;
+use super::walks;
+use super::{Principal, Scope, Service};
+use crate::features::FeatureError;
+use crate::model::{ModelError, SubjectModel};
+use crate::recognition::{Decision, IdentifyOptions, Quality, UnknownReason, identify, verify};
+
+/// A probe walk and how to judge it.
+#[derive(Debug, Clone)]
+pub struct IdentifyRequest {
+    /// The probe's ASF (optional for verify: the claimed subject's stored skeleton is used).
+    pub asf: Option<Vec<u8>>,
+    /// The probe's AMC.
+    pub amc: Vec<u8>,
+    /// Candidates to return (1 to 100).
+    pub top_k: usize,
+    /// Threshold override on the normalised score.
+    pub threshold: Option<f64>,
+    /// Walking-speed floor of the quality gate override (0 for treadmill captures).
+    pub min_speed_m_s: Option<f64>,
+}
+
+/// A candidate with the model version that scored it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankedCandidate {
+    /// Subject id.
+    pub subject_id: String,
+    /// Model version.
+    pub model_version: i64,
+    /// Normalised score (compared with the threshold).
+    pub score: f64,
+    /// Raw log-likelihood.
+    pub log_likelihood: f64,
+    /// Raw log-likelihood per frame.
+    pub log_likelihood_per_frame: f64,
+}
+
+/// The answer to identify.
+#[derive(Debug, Clone)]
+pub struct Recognition {
+    /// Match or unknown.
+    pub decision: Decision,
+    /// The matched subject.
+    pub subject_id: Option<String>,
+    /// Why unknown.
+    pub reason: Option<UnknownReason>,
+    /// Threshold applied.
+    pub threshold: f64,
+    /// Best first.
+    pub candidates: Vec<RankedCandidate>,
+    /// The quality gate.
+    pub quality: Quality,
+    /// Models in the gallery.
+    pub gallery_size: usize,
+    /// Pipeline of the models.
+    pub pipeline: Option<String>,
+}
+
+/// The answer to verify.
+#[derive(Debug, Clone)]
+pub struct VerifyOutcome {
+    /// Whether the claim is accepted.
+    pub accepted: bool,
+    /// The claimed subject's scores.
+    pub candidate: RankedCandidate,
+    /// Threshold applied.
+    pub threshold: f64,
+    /// The quality gate.
+    pub quality: Quality,
+    /// Pipeline of the model.
+    pub pipeline: String,
+}
+
+fn options(request: &IdentifyRequest) -> Result<IdentifyOptions, ServiceError> {
+    let mut options = IdentifyOptions::default();
+    if !(1..=100).contains(&request.top_k) {
+        return Err(ServiceError::invalid("top_k", "between 1 and 100"));
+    }
+    options.top_k = request.top_k;
+    if let Some(threshold) = request.threshold {
+        if !threshold.is_finite() {
+            return Err(ServiceError::invalid("threshold", "a finite number"));
+        }
+        options.threshold = threshold;
+    }
+    if let Some(speed) = request.min_speed_m_s {
+        if !(speed.is_finite() && speed >= 0.0) {
+            return Err(ServiceError::invalid("min_speed_m_s", "a number >= 0"));
+        }
+        options.quality.min_speed_m_s = speed;
+    }
+    Ok(options)
+}
+
+fn model_error(error: ModelError) -> ServiceError {
+    match error {
+        ModelError::Features {
+            source: source @ FeatureError::LayoutMismatch { .. },
+            ..
+        } => ServiceError::LayoutMismatch(format!("the walk does not fit the models: {source}")),
+        ModelError::Features { source, .. } => ServiceError::invalid("amc", source.to_string()),
+        other => ServiceError::Internal(other.to_string()),
+    }
+}
+
+impl Service {
+    /// Who is this walk?
+    pub async fn identify(
+        &self,
+        who: &Principal,
+        request: IdentifyRequest,
+        request_id: Option<&str>,
+    ) -> Result<Recognition, ServiceError> {
+        who.require(Scope::Identify)?;
+        let options = options(&request)?;
+        let asf = request
+            .asf
+            .ok_or_else(|| ServiceError::invalid("asf", "identify needs the probe's skeleton"))?;
+        let gallery = self.registry().snapshot();
+        let limits = self.config().walks.clone();
+        let amc = request.amc;
+        let scan = gallery.clone();
+        let identification = self
+            .cpu
+            .run(move || -> Result<_, ServiceError> {
+                let skeleton = walks::read_skeleton(&asf, &limits)?;
+                let walk = walks::read_walk(skeleton, &amc, &limits)?;
+                let models: Vec<&SubjectModel> = scan.iter().map(|m| &m.model).collect();
+                identify(&models, &walk.skeleton, &walk.motion, &options).map_err(model_error)
+            })
+            .await??;
+        let version_of = |subject: &str| {
+            gallery
+                .binary_search_by(|m| m.subject_id.as_str().cmp(subject))
+                .map(|i| gallery[i].version)
+                .unwrap_or(0)
+        };
+        let candidates = identification
+            .candidates
+            .iter()
+            .map(|c| RankedCandidate {
+                subject_id: c.subject.clone(),
+                model_version: version_of(&c.subject),
+                score: c.score,
+                log_likelihood: c.log_likelihood,
+                log_likelihood_per_frame: c.log_likelihood_per_frame,
+            })
+            .collect();
+        let outcome = match (&identification.decision, &identification.subject) {
+            (Decision::Match, Some(subject)) => format!("match subject={subject}"),
+            _ => format!("unknown reason={:?}", identification.reason).to_lowercase(),
+        };
+        self.audit(
+            &who.key_id,
+            "identify",
+            identification.subject.as_deref(),
+            request_id,
+            &outcome,
+        )
+        .await;
+        metrics::counter!("gaitkeeper_decisions_total", "call" => "identify",
+            "decision" => match identification.decision { Decision::Match => "match", Decision::Unknown => "unknown" })
+        .increment(1);
+        Ok(Recognition {
+            decision: identification.decision,
+            subject_id: identification.subject,
+            reason: identification.reason,
+            threshold: identification.threshold,
+            candidates,
+            quality: identification.quality,
+            gallery_size: gallery.len(),
+            pipeline: gallery.first().map(|m| m.pipeline.clone()),
+        })
+    }
+
+    /// Is this walk `subject_id`'s?
+    pub async fn verify(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        request: IdentifyRequest,
+        request_id: Option<&str>,
+    ) -> Result<VerifyOutcome, ServiceError> {
+        who.require(Scope::Identify)?;
+        let options = options(&request)?;
+        let subject = self
+            .store()
+            .subject(subject_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        let registered = self.registry().get(&subject.id).ok_or_else(|| {
+            ServiceError::NotReady(format!("subject `{subject_id}` has no trained model yet"))
+        })?;
+        let asf = match request.asf {
+            Some(asf) => asf,
+            None => self.store().subject_skeleton(subject_id).await?.ok_or_else(|| {
+                ServiceError::invalid("asf", "the subject has no stored skeleton; upload one")
+            })?,
+        };
+        let limits = self.config().walks.clone();
+        let amc = request.amc;
+        let model = registered.clone();
+        let verification = self
+            .cpu
+            .run(move || -> Result<_, ServiceError> {
+                let skeleton = walks::read_skeleton(&asf, &limits)?;
+                let walk = walks::read_walk(skeleton, &amc, &limits)?;
+                verify(&model.model, &walk.skeleton, &walk.motion, &options).map_err(model_error)
+            })
+            .await??;
+        self.audit(
+            &who.key_id,
+            "verify",
+            Some(subject_id),
+            request_id,
+            if verification.accepted {
+                "accepted"
+            } else {
+                "rejected"
+            },
+        )
+        .await;
+        Ok(VerifyOutcome {
+            accepted: verification.accepted,
+            candidate: RankedCandidate {
+                subject_id: subject_id.to_string(),
+                model_version: registered.version,
+                score: verification.candidate.score,
+                log_likelihood: verification.candidate.log_likelihood,
+                log_likelihood_per_frame: verification.candidate.log_likelihood_per_frame,
+            },
+            threshold: verification.threshold,
+            quality: verification.quality,
+            pipeline: registered.pipeline.clone(),
+        })
+    }
+}

@@ -1,0 +1,399 @@
+//! Subjects and their samples: creation, listing, uploads with quality reports, erasure.
+
+use super::error::ServiceError;
+use super::time::{is_date, now_ms, random_hex, today};
+use super::walks::{self, Quality};
+use super::{Principal, Scope, Service};
+use crate::features::FeatureLayout;
+use crate::store::{Erasure, ModelRow, NewSubject, SampleRow, StoreError, SubjectRow};
+
+/// A subject to create.
+#[derive(Debug, Clone)]
+pub struct CreateSubject {
+    /// Caller-chosen id: 1 to 64 of `A-Z a-z 0-9 . _ -`.
+    pub id: String,
+    /// Display name.
+    pub display_name: String,
+    /// Reference to the consent record.
+    pub consent_ref: String,
+    /// `YYYY-MM-DD` after which the subject is erased automatically.
+    pub retain_until: Option<String>,
+}
+
+/// One page of subjects.
+#[derive(Debug, Clone)]
+pub struct SubjectPage {
+    /// The subjects.
+    pub subjects: Vec<SubjectRow>,
+    /// Cursor of the next page, when there may be one.
+    pub next_cursor: Option<String>,
+}
+
+/// One uploaded file set: an optional skeleton and named motions.
+#[derive(Debug, Clone, Default)]
+pub struct SampleUpload {
+    /// ASF bytes (plain or gzip); without it the subject's stored skeleton is used.
+    pub asf: Option<Vec<u8>>,
+    /// `(file name, AMC bytes)` pairs.
+    pub amcs: Vec<(String, Vec<u8>)>,
+}
+
+/// A sample created from an upload.
+#[derive(Debug, Clone)]
+pub struct UploadedSample {
+    /// The stored row.
+    pub row: SampleRow,
+    /// The uploaded file's name.
+    pub file_name: String,
+    /// Its quality report.
+    pub quality: Quality,
+}
+
+/// Per-file results of an upload.
+#[derive(Debug)]
+pub struct UploadOutcome {
+    /// Files stored.
+    pub created: Vec<UploadedSample>,
+    /// Files refused, with why.
+    pub rejected: Vec<(String, ServiceError)>,
+}
+
+/// Checks a subject id.
+pub fn check_subject_id(id: &str) -> Result<(), ServiceError> {
+    let ok = (1..=64).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'));
+    if ok {
+        Ok(())
+    } else {
+        Err(ServiceError::invalid(
+            "id",
+            "1 to 64 characters from A-Z a-z 0-9 . _ -",
+        ))
+    }
+}
+
+fn check_text(field: &str, value: &str, max: usize) -> Result<(), ServiceError> {
+    if value.trim().is_empty() || value.chars().count() > max || value.chars().any(char::is_control) {
+        return Err(ServiceError::invalid(
+            field,
+            format!("1 to {max} printable characters"),
+        ));
+    }
+    Ok(())
+}
+
+impl Service {
+    /// Creates a subject.
+    pub async fn create_subject(
+        &self,
+        who: &Principal,
+        request: CreateSubject,
+        request_id: Option<&str>,
+    ) -> Result<SubjectRow, ServiceError> {
+        who.require(Scope::Enroll)?;
+        check_subject_id(&request.id)?;
+        check_text("display_name", &request.display_name, 200)?;
+        check_text("consent_ref", &request.consent_ref, 200)?;
+        if let Some(date) = &request.retain_until {
+            if !is_date(date) {
+                return Err(ServiceError::invalid("retain_until", "a date YYYY-MM-DD"));
+            }
+            if date.as_str() < today().as_str() {
+                return Err(ServiceError::invalid("retain_until", "the date has passed"));
+            }
+        }
+        let new = NewSubject {
+            id: request.id.clone(),
+            display_name: request.display_name,
+            consent_ref: request.consent_ref,
+            retain_until: request.retain_until,
+            created_at: now_ms(),
+        };
+        match self.store().insert_subject(&new).await {
+            Err(StoreError::Conflict) => {
+                return Err(ServiceError::Conflict(format!(
+                    "subject `{}` exists already",
+                    request.id
+                )));
+            }
+            other => other?,
+        }
+        self.audit(&who.key_id, "subject.create", Some(&new.id), request_id, "ok")
+            .await;
+        self.subject(who, &new.id).await
+    }
+
+    /// One subject.
+    pub async fn subject(&self, who: &Principal, id: &str) -> Result<SubjectRow, ServiceError> {
+        who.require(Scope::Read)?;
+        self.store()
+            .subject(id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", id))
+    }
+
+    /// A page of subjects in id order.
+    pub async fn subjects(
+        &self,
+        who: &Principal,
+        cursor: Option<&str>,
+        limit: usize,
+    ) -> Result<SubjectPage, ServiceError> {
+        who.require(Scope::Read)?;
+        let limit = limit.clamp(1, 100);
+        let subjects = self.store().subjects_page(cursor, limit as i64).await?;
+        let next_cursor = (subjects.len() == limit)
+            .then(|| subjects.last().map(|s| s.id.clone()))
+            .flatten();
+        Ok(SubjectPage {
+            subjects,
+            next_cursor,
+        })
+    }
+
+    /// Erases a subject: samples, every model version, jobs, the registry entry, and answers with
+    /// what was removed. `actor` is a key id or `retention`.
+    pub async fn erase_subject(
+        &self,
+        actor: &str,
+        id: &str,
+        request_id: Option<&str>,
+    ) -> Result<(Erasure, bool), ServiceError> {
+        let _writes = self.registry_writes.lock().await;
+        let erased = self
+            .store()
+            .erase_subject(id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", id))?;
+        let cached = self.registry().remove(id);
+        let outcome = format!(
+            "samples={} models={} jobs={} registry={}",
+            erased.samples, erased.models, erased.jobs, cached
+        );
+        self.audit(actor, "subject.erase", Some(id), request_id, &outcome)
+            .await;
+        Ok((erased, cached))
+    }
+
+    /// Erasure on behalf of a caller.
+    pub async fn delete_subject(
+        &self,
+        who: &Principal,
+        id: &str,
+        request_id: Option<&str>,
+    ) -> Result<(Erasure, bool), ServiceError> {
+        who.require(Scope::Enroll)?;
+        self.erase_subject(&who.key_id, id, request_id).await
+    }
+
+    /// Stores uploaded walks as samples of `subject_id`, each with its quality report.
+    pub async fn upload_samples(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        upload: SampleUpload,
+        request_id: Option<&str>,
+    ) -> Result<UploadOutcome, ServiceError> {
+        who.require(Scope::Enroll)?;
+        if upload.amcs.is_empty() {
+            return Err(ServiceError::invalid("amc", "at least one AMC file is needed"));
+        }
+        let stored_asf = self
+            .store()
+            .subject_skeleton(subject_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        let limits = self.config().walks.clone();
+        let new_asf = upload.asf.clone();
+        let amcs = upload.amcs;
+        // Parse everything on the CPU pool: the skeleton once, then every motion.
+        let parsed = self
+            .cpu
+            .run(move || -> Result<_, ServiceError> {
+                let stored = match &stored_asf {
+                    Some(bytes) => Some(walks::read_skeleton(bytes, &limits)?),
+                    None => None,
+                };
+                let (skeleton, asf_bytes) = match (&new_asf, stored) {
+                    (Some(bytes), stored) => {
+                        let skeleton = walks::read_skeleton(bytes, &limits)?;
+                        if let Some(stored) = &stored {
+                            let (old, new) = (
+                                FeatureLayout::joint_angles(stored),
+                                FeatureLayout::joint_angles(&skeleton),
+                            );
+                            if old != new {
+                                let (missing, extra) = old.difference(&new);
+                                return Err(ServiceError::LayoutMismatch(
+                                    crate::features::FeatureError::LayoutMismatch { missing, extra }
+                                        .to_string()
+                                        + " (compared with the subject's stored skeleton)",
+                                ));
+                            }
+                        }
+                        (skeleton, bytes.clone())
+                    }
+                    (None, Some(stored)) => (stored, stored_asf.clone().unwrap_or_default()),
+                    (None, None) => {
+                        return Err(ServiceError::NotReady(
+                            "the subject has no stored skeleton: upload an `asf` part with the motion"
+                                .into(),
+                        ));
+                    }
+                };
+                let results: Vec<_> = amcs
+                    .into_iter()
+                    .map(|(name, bytes)| {
+                        let walk = walks::read_walk(skeleton.clone(), &bytes, &limits);
+                        (name, bytes, walk)
+                    })
+                    .collect();
+                Ok((asf_bytes, results))
+            })
+            .await??;
+        let (asf_bytes, results) = parsed;
+        if upload.asf.is_some() {
+            self.store()
+                .set_subject_skeleton(subject_id, &asf_bytes)
+                .await
+                .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        }
+        let mut outcome = UploadOutcome {
+            created: Vec::new(),
+            rejected: Vec::new(),
+        };
+        for (name, bytes, walk) in results {
+            let walk = match walk {
+                Ok(walk) => walk,
+                Err(error) => {
+                    outcome.rejected.push((name, error));
+                    continue;
+                }
+            };
+            let quality = walks::quality(&walk, None);
+            let row = SampleRow {
+                id: random_hex(8),
+                subject_id: subject_id.to_string(),
+                created_at: now_ms(),
+                frames: walk.motion.frames() as i64,
+                quality_json: serde_json::to_string(&quality).unwrap_or_default(),
+            };
+            self.store()
+                .insert_sample(&row, &asf_bytes, &bytes)
+                .await
+                .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+            self.audit(
+                &who.key_id,
+                "sample.enroll",
+                Some(subject_id),
+                request_id,
+                &format!("sample={} frames={}", row.id, row.frames),
+            )
+            .await;
+            outcome.created.push(UploadedSample {
+                row,
+                file_name: name,
+                quality,
+            });
+        }
+        Ok(outcome)
+    }
+
+    /// The samples of a subject.
+    pub async fn samples(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+    ) -> Result<Vec<SampleRow>, ServiceError> {
+        self.subject(who, subject_id).await?;
+        Ok(self.store().samples_of(subject_id).await?)
+    }
+
+    /// Deletes one sample (models trained on it keep existing until retrained or erased).
+    pub async fn delete_sample(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        sample_id: &str,
+        request_id: Option<&str>,
+    ) -> Result<(), ServiceError> {
+        who.require(Scope::Enroll)?;
+        self.store()
+            .delete_sample(subject_id, sample_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "sample", sample_id))?;
+        self.audit(
+            &who.key_id,
+            "sample.delete",
+            Some(subject_id),
+            request_id,
+            &format!("sample={sample_id}"),
+        )
+        .await;
+        Ok(())
+    }
+
+    /// Every model version of a subject.
+    pub async fn models(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+    ) -> Result<(SubjectRow, Vec<ModelRow>), ServiceError> {
+        let subject = self.subject(who, subject_id).await?;
+        Ok((subject, self.store().models_of(subject_id).await?))
+    }
+
+    /// One model version.
+    pub async fn model(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        version: i64,
+    ) -> Result<(SubjectRow, ModelRow), ServiceError> {
+        let subject = self.subject(who, subject_id).await?;
+        let row = self
+            .store()
+            .model(subject_id, version)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "model version", &version.to_string()))?;
+        Ok((subject, row))
+    }
+
+    /// Makes an older (or newer) version the active one.
+    pub async fn activate_model(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        version: i64,
+        request_id: Option<&str>,
+    ) -> Result<(), ServiceError> {
+        who.require(Scope::Enroll)?;
+        let _writes = self.registry_writes.lock().await;
+        let row = self
+            .store()
+            .model(subject_id, version)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "model version", &version.to_string()))?;
+        let mut model = crate::model::SubjectModel::from_json(&row.model_json)
+            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+        model.subject = subject_id.to_string();
+        self.store().activate_model(subject_id, version).await?;
+        self.registry().upsert(super::RegisteredModel {
+            subject_id: subject_id.to_string(),
+            version,
+            pipeline: row.pipeline,
+            model,
+        });
+        self.audit(
+            &who.key_id,
+            "model.activate",
+            Some(subject_id),
+            request_id,
+            &format!("version={version}"),
+        )
+        .await;
+        Ok(())
+    }
+}

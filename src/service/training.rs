@@ -1,0 +1,215 @@
+//! Training jobs: queued on the training pool, the old model serving until the new version is
+//! committed and activated.
+
+use super::error::ServiceError;
+use super::registry::RegisteredModel;
+use super::time::{now_ms, random_hex};
+use super::walks;
+use super::{Principal, Scope, Service};
+use crate::model::{MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, train_subject};
+use crate::store::{JobRow, ModelRow, StoreError};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The life of a training job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobState {
+    /// Waiting for a training thread.
+    Queued,
+    /// Training.
+    Running,
+    /// A new model version is active.
+    Succeeded,
+    /// Training failed; the previous version (if any) still serves.
+    Failed,
+    /// The subject was erased meanwhile.
+    Cancelled,
+}
+
+impl JobState {
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+        }
+    }
+}
+
+/// The pipeline identifier stored with every version: crate version, model format, HMM settings.
+pub fn pipeline_id(config: &TrainConfig) -> String {
+    format!(
+        "gaitkeeper/{}; model-format/{}; features/joint-angles; hmm/{}-states {:?} {:?}; restarts/{}; seed/{}",
+        env!("CARGO_PKG_VERSION"),
+        MODEL_FORMAT_VERSION,
+        config.n_states,
+        config.covariance,
+        config.topology,
+        config.restarts,
+        config.seed
+    )
+    .to_lowercase()
+}
+
+impl Service {
+    /// Starts training a new model version of `subject_id` from all its samples.
+    pub async fn start_training(
+        self: &Arc<Self>,
+        who: &Principal,
+        subject_id: &str,
+        request_id: Option<&str>,
+    ) -> Result<JobRow, ServiceError> {
+        who.require(Scope::Enroll)?;
+        let subject = self
+            .store()
+            .subject(subject_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        if subject.samples == 0 {
+            return Err(ServiceError::NotReady(format!(
+                "subject `{subject_id}` has no samples to train on"
+            )));
+        }
+        let admission = self.training.admit()?;
+        let now = now_ms();
+        let job = JobRow {
+            id: random_hex(10),
+            subject_id: subject_id.to_string(),
+            state: JobState::Queued.as_str().into(),
+            progress: 0.0,
+            created_at: now,
+            updated_at: now,
+            model_version: None,
+            error: None,
+        };
+        self.store().insert_job(&job).await?;
+        self.audit(
+            &who.key_id,
+            "model.train",
+            Some(subject_id),
+            request_id,
+            &format!("job={}", job.id),
+        )
+        .await;
+        let service = Arc::clone(self);
+        let running = job.clone();
+        tokio::spawn(async move {
+            service.run_job(running, admission).await;
+        });
+        Ok(job)
+    }
+
+    async fn run_job(self: Arc<Self>, mut job: JobRow, admission: super::limits::Admission) {
+        let started = Instant::now();
+        let result = self.train_job(&mut job, admission).await;
+        let elapsed = started.elapsed().as_secs_f64();
+        match result {
+            Ok(version) => {
+                job.state = JobState::Succeeded.as_str().into();
+                job.progress = 1.0;
+                job.model_version = Some(version);
+                metrics::histogram!("gaitkeeper_training_seconds").record(elapsed);
+                tracing::info!(job_id = %job.id, version, elapsed_s = elapsed, "training succeeded");
+            }
+            Err(ServiceError::NotFound { .. }) => {
+                job.state = JobState::Cancelled.as_str().into();
+                tracing::info!(job_id = %job.id, "training cancelled: the subject was erased");
+            }
+            Err(error) => {
+                job.state = JobState::Failed.as_str().into();
+                job.error = Some(match &error {
+                    ServiceError::Internal(_) => "internal error".into(),
+                    other => other.to_string(),
+                });
+                tracing::warn!(job_id = %job.id, %error, "training failed");
+            }
+        }
+        metrics::counter!("gaitkeeper_training_jobs_total", "state" => job.state.clone())
+            .increment(1);
+        job.updated_at = now_ms();
+        if let Err(error) = self.store().update_job(&job).await {
+            tracing::error!(job_id = %job.id, %error, "job state could not be stored");
+        }
+    }
+
+    async fn train_job(
+        &self,
+        job: &mut JobRow,
+        admission: super::limits::Admission,
+    ) -> Result<i64, ServiceError> {
+        let blobs = self
+            .store()
+            .sample_blobs(&job.subject_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", &job.subject_id))?;
+        if blobs.is_empty() {
+            return Err(ServiceError::not_found("subject", &job.subject_id));
+        }
+        job.state = JobState::Running.as_str().into();
+        job.progress = 0.1;
+        job.updated_at = now_ms();
+        self.store().update_job(job).await?;
+        let limits = self.config().walks.clone();
+        let config = self.config().train.clone();
+        let subject_id = job.subject_id.clone();
+        let sample_ids: Vec<String> = blobs.iter().map(|b| b.id.clone()).collect();
+        let trained = admission
+            .run(move || -> Result<_, ServiceError> {
+                let mut walks_read = Vec::with_capacity(blobs.len());
+                for blob in &blobs {
+                    let skeleton = walks::read_skeleton(&blob.skeleton_asf, &limits)?;
+                    let walk = walks::read_walk(skeleton, &blob.amc, &limits)?;
+                    walks_read.push((blob.id.clone(), walk));
+                }
+                let training: Vec<TrainingWalk<'_>> = walks_read
+                    .iter()
+                    .map(|(name, walk)| TrainingWalk {
+                        name,
+                        skeleton: &walk.skeleton,
+                        motion: &walk.motion,
+                    })
+                    .collect();
+                train_subject(&subject_id, &training, &config)
+                    .map_err(|e| ServiceError::invalid("samples", e.to_string()))
+            })
+            .await??;
+        let _writes = self.registry_writes.lock().await;
+        let pipeline = pipeline_id(&self.config().train);
+        let row = ModelRow {
+            subject_id: job.subject_id.clone(),
+            version: 0,
+            created_at: now_ms(),
+            pipeline: pipeline.clone(),
+            sample_ids: serde_json::to_string(&sample_ids).unwrap_or_default(),
+            model_json: serde_json::to_string(&trained)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            fit_report_json: serde_json::to_string(&trained.fit_report)
+                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+        };
+        let version = match self.store().insert_active_model(&row).await {
+            Err(StoreError::NotFound) => {
+                return Err(ServiceError::not_found("subject", &job.subject_id));
+            }
+            other => other?,
+        };
+        self.registry().upsert(RegisteredModel {
+            subject_id: job.subject_id.clone(),
+            version,
+            pipeline,
+            model: trained,
+        });
+        Ok(version)
+    }
+
+    /// One job.
+    pub async fn job(&self, who: &Principal, id: &str) -> Result<JobRow, ServiceError> {
+        who.require(Scope::Read)?;
+        self.store()
+            .job(id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "job", id))
+    }
+}

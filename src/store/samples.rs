@@ -1,0 +1,114 @@
+//! Samples: uploaded walks (skeleton and motion bytes as received) with their quality report.
+
+use super::{Store, StoreError};
+use sqlx::Row;
+use sqlx::any::AnyRow;
+
+/// A sample's metadata (no motion bytes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleRow {
+    /// Sample id.
+    pub id: String,
+    /// Owner.
+    pub subject_id: String,
+    /// Upload time, Unix milliseconds.
+    pub created_at: i64,
+    /// Frames in the motion.
+    pub frames: i64,
+    /// The quality report, JSON.
+    pub quality_json: String,
+}
+
+/// A sample's bytes, for training.
+#[derive(Debug, Clone)]
+pub struct SampleBlob {
+    /// Sample id.
+    pub id: String,
+    /// The ASF the motion was read against.
+    pub skeleton_asf: Vec<u8>,
+    /// The AMC as uploaded (possibly gzip).
+    pub amc: Vec<u8>,
+}
+
+fn from_row(row: &AnyRow) -> Result<SampleRow, sqlx::Error> {
+    Ok(SampleRow {
+        id: row.try_get("id")?,
+        subject_id: row.try_get("subject_id")?,
+        created_at: row.try_get("created_at")?,
+        frames: row.try_get("frames")?,
+        quality_json: row.try_get("quality_json")?,
+    })
+}
+
+impl Store {
+    /// Stores a sample; [`StoreError::NotFound`] when the subject does not exist.
+    pub async fn insert_sample(
+        &self,
+        row: &SampleRow,
+        skeleton_asf: &[u8],
+        amc: &[u8],
+    ) -> Result<(), StoreError> {
+        let done = sqlx::query(
+            "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json) \
+             SELECT $1, $2, $3, $4, $5, $6, $7 WHERE EXISTS (SELECT 1 FROM subjects WHERE id = $2)",
+        )
+        .bind(&row.id)
+        .bind(&row.subject_id)
+        .bind(row.created_at)
+        .bind(row.frames)
+        .bind(skeleton_asf)
+        .bind(amc)
+        .bind(&row.quality_json)
+        .execute(self.pool())
+        .await?;
+        if done.rows_affected() == 0 {
+            return Err(StoreError::NotFound);
+        }
+        Ok(())
+    }
+
+    /// The samples of a subject, oldest first.
+    pub async fn samples_of(&self, subject_id: &str) -> Result<Vec<SampleRow>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT id, subject_id, created_at, frames, quality_json FROM samples \
+             WHERE subject_id = $1 ORDER BY created_at, id",
+        )
+        .bind(subject_id)
+        .fetch_all(self.pool())
+        .await?;
+        Ok(rows.iter().map(from_row).collect::<Result<_, _>>()?)
+    }
+
+    /// The bytes of every sample of a subject, oldest first.
+    pub async fn sample_blobs(&self, subject_id: &str) -> Result<Vec<SampleBlob>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT id, skeleton_asf, amc FROM samples WHERE subject_id = $1 ORDER BY created_at, id",
+        )
+        .bind(subject_id)
+        .fetch_all(self.pool())
+        .await?;
+        rows.iter()
+            .map(|row| {
+                Ok(SampleBlob {
+                    id: row.try_get("id")?,
+                    skeleton_asf: row.try_get("skeleton_asf")?,
+                    amc: row.try_get("amc")?,
+                })
+            })
+            .collect::<Result<_, sqlx::Error>>()
+            .map_err(StoreError::from)
+    }
+
+    /// Deletes one sample of a subject.
+    pub async fn delete_sample(&self, subject_id: &str, id: &str) -> Result<(), StoreError> {
+        let done = sqlx::query("DELETE FROM samples WHERE subject_id = $1 AND id = $2")
+            .bind(subject_id)
+            .bind(id)
+            .execute(self.pool())
+            .await?;
+        if done.rows_affected() == 0 {
+            return Err(StoreError::NotFound);
+        }
+        Ok(())
+    }
+}
