@@ -7,6 +7,7 @@
 // Index loops over states and features read better than iterator chains in these kernels.
 #![allow(clippy::needless_range_loop)]
 
+mod conditional;
 mod covariance;
 mod data;
 mod emission;
@@ -28,6 +29,7 @@ mod stats;
 mod topology;
 mod viterbi;
 
+pub use conditional::frame_log_likelihoods;
 pub use covariance::{Covariance, CovarianceKind};
 pub use error::HmmError;
 pub use fit::{em_step, fit, fit_from};
@@ -52,6 +54,15 @@ pub mod kernels {
         transmat: &DMatrix<f64>,
     ) -> f64 {
         super::forward_backward::log_forward(logb, startprob, transmat)
+    }
+
+    /// Scaled forward algorithm (the production path) over an S x T log-density matrix.
+    pub fn forward_loglik(
+        logb: &DMatrix<f64>,
+        startprob: &DVector<f64>,
+        transmat: &DMatrix<f64>,
+    ) -> f64 {
+        super::forward_backward::forward_loglik(logb, startprob, transmat)
     }
 }
 
