@@ -5,7 +5,9 @@ mod features_csv;
 mod identify;
 mod input;
 mod inspect;
+mod keys;
 mod score;
+mod serve;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +33,12 @@ enum Command {
     Identify(identify::IdentifyArgs),
     /// Run the evaluation protocols over a manifest and write a report folder.
     Eval(eval::EvalArgs),
+    /// Run the HTTP service.
+    Serve(serve::ServeArgs),
+    /// Manage API keys in the service's store.
+    Keys(keys::KeysArgs),
+    /// Print the OpenAPI document the service serves (`gaitkeeper openapi > openapi.yaml`).
+    Openapi(serve::OpenApiArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -42,6 +50,9 @@ pub fn run() -> ExitCode {
         Command::Score(args) => score::run(&args),
         Command::Identify(args) => identify::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Serve(args) => serve::run(&args),
+        Command::Keys(args) => keys::run(&args),
+        Command::Openapi(args) => serve::run_openapi(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

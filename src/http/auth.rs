@@ -27,7 +27,7 @@ impl FromRequestParts<AppState> for Auth {
         if !scheme.eq_ignore_ascii_case("bearer") {
             return Err(ServiceError::Unauthenticated.into());
         }
-        let principal = state.service.authenticate(token.trim())?;
+        let principal = state.service.authenticate(token.trim()).await?;
         tracing::Span::current().record("key_id", principal.key_id.as_str());
         Ok(Auth(principal))
     }

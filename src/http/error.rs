@@ -97,8 +97,7 @@ impl Problem {
 
 impl IntoResponse for Problem {
     fn into_response(self) -> Response {
-        let status =
-            StatusCode::from_u16(self.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+        let status = StatusCode::from_u16(self.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
         let retry = self.retry_after_s;
         let mut response = (status, Json(self)).into_response();
         let headers = response.headers_mut();
@@ -139,7 +138,12 @@ pub fn problem_for(error: &ServiceError) -> Problem {
         E::Conflict(_) => problem(S::CONFLICT, "conflict", "Conflict", error),
         E::Invalid { field, .. } => Problem {
             field: Some(field.clone()),
-            ..problem(S::UNPROCESSABLE_ENTITY, "invalid-request", "Invalid request", error)
+            ..problem(
+                S::UNPROCESSABLE_ENTITY,
+                "invalid-request",
+                "Invalid request",
+                error,
+            )
         },
         E::Upload { part, error: parse } => Problem {
             field: Some(part.clone()),
@@ -214,8 +218,12 @@ pub fn problem_for(error: &ServiceError) -> Problem {
         ),
         E::Internal(cause) => {
             tracing::error!(%cause, "internal error");
-            Problem::new(S::INTERNAL_SERVER_ERROR, "internal", "Internal server error")
-                .detail("the error was logged; quote the request id when reporting it")
+            Problem::new(
+                S::INTERNAL_SERVER_ERROR,
+                "internal",
+                "Internal server error",
+            )
+            .detail("the error was logged; quote the request id when reporting it")
         }
     }
 }

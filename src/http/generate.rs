@@ -67,12 +67,18 @@ async fn generate(
     Json(_body): Json<GenerateBody>,
 ) -> ApiResult<Response> {
     who.require(Scope::Generate)?;
-    state.service.subject(&crate::service::Principal {
-        key_id: who.key_id.clone(),
-        scopes: vec![Scope::Read],
-    }, &subject_id).await?;
-    Err(ServiceError::Unavailable(
-        "walk generation is not available in this build yet".into(),
+    state
+        .service
+        .subject(
+            &crate::service::Principal {
+                key_id: who.key_id.clone(),
+                scopes: vec![Scope::Read],
+            },
+            &subject_id,
+        )
+        .await?;
+    Err(
+        ServiceError::Unavailable("walk generation is not available in this build yet".into())
+            .into(),
     )
-    .into())
 }

@@ -114,7 +114,13 @@ async fn create_key(
         .await?;
     state
         .service
-        .audit(&who.key_id, "key.create", None, request_id.as_deref(), &format!("key={}", key.info.id))
+        .audit(
+            &who.key_id,
+            "key.create",
+            None,
+            request_id.as_deref(),
+            &format!("key={}", key.info.id),
+        )
         .await;
     Ok((StatusCode::CREATED, Json(KeyCreated::from(key))).into_response())
 }
@@ -125,7 +131,13 @@ async fn create_key(
 async fn list_keys(State(state): State<AppState>, Auth(who): Auth) -> ApiResult<Json<KeyList>> {
     admin(&who)?;
     Ok(Json(KeyList {
-        keys: state.service.keys().list().into_iter().map(KeyView::from).collect(),
+        keys: state
+            .service
+            .keys()
+            .list()
+            .into_iter()
+            .map(KeyView::from)
+            .collect(),
     }))
 }
 
@@ -143,10 +155,20 @@ async fn revoke_key(
     Path(key_id): Path<String>,
 ) -> ApiResult<StatusCode> {
     admin(&who)?;
-    state.service.keys().revoke(state.service.store(), &key_id).await?;
     state
         .service
-        .audit(&who.key_id, "key.revoke", None, request_id.as_deref(), &format!("key={key_id}"))
+        .keys()
+        .revoke(state.service.store(), &key_id)
+        .await?;
+    state
+        .service
+        .audit(
+            &who.key_id,
+            "key.revoke",
+            None,
+            request_id.as_deref(),
+            &format!("key={key_id}"),
+        )
         .await;
     Ok(StatusCode::NO_CONTENT)
 }
@@ -182,8 +204,13 @@ async fn rotate_key(
         .await?;
     state
         .service
-        .audit(&who.key_id, "key.rotate", None, request_id.as_deref(),
-            &format!("old={key_id} new={}", key.info.id))
+        .audit(
+            &who.key_id,
+            "key.rotate",
+            None,
+            request_id.as_deref(),
+            &format!("old={key_id} new={}", key.info.id),
+        )
         .await;
     Ok((StatusCode::CREATED, Json(KeyCreated::from(key))).into_response())
 }
@@ -230,7 +257,9 @@ async fn audit(
     admin(&who)?;
     let limit = query.limit.unwrap_or(100).clamp(1, 500);
     let rows = state.service.audit_page(query.before, limit).await?;
-    let next_before = (rows.len() as i64 == limit).then(|| rows.last().map(|r| r.at)).flatten();
+    let next_before = (rows.len() as i64 == limit)
+        .then(|| rows.last().map(|r| r.at))
+        .flatten();
     Ok(Json(AuditList {
         events: rows
             .into_iter()

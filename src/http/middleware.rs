@@ -67,7 +67,11 @@ pub async fn problem_responses(request: Request, next: Next) -> Response {
         .is_some_and(|v| v.as_bytes().starts_with(PROBLEM_JSON.as_bytes()));
     let (parts, body) = response.into_parts();
     let mut problem = if is_problem {
-        match to_bytes(body, 1 << 20).await.ok().and_then(|b| serde_json::from_slice::<Problem>(&b).ok()) {
+        match to_bytes(body, 1 << 20)
+            .await
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Problem>(&b).ok())
+        {
             Some(problem) => problem,
             None => Problem::for_status(status),
         }

@@ -156,7 +156,10 @@ fn routes(config: &HttpConfig) -> OpenApiRouter<AppState> {
     let json = config.max_json_bytes;
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .merge(with_limit(subjects::router(), json))
-        .merge(with_limit(subjects::samples_router(), config.max_upload_bytes))
+        .merge(with_limit(
+            subjects::samples_router(),
+            config.max_upload_bytes,
+        ))
         .merge(with_limit(training::router(), json))
         .merge(with_limit(recognition::router(), config.max_upload_bytes))
         .merge(with_limit(generate::router(), json))
@@ -234,12 +237,22 @@ pub async fn serve(
     let sweeper = tokio::spawn({
         let service = service.clone();
         async move {
-            let mut every = tokio::time::interval(Duration::from_secs(3600));
+            let mut every = tokio::time::interval(Duration::from_secs(30));
+            let mut ticks: u64 = 0;
             loop {
                 every.tick().await;
+                ticks += 1;
+                if let Err(error) = service.refresh_keys().await {
+                    tracing::error!(%error, "key refresh failed");
+                }
+                if ticks % 120 != 1 {
+                    continue;
+                }
                 match service.enforce_retention().await {
                     Ok(0) => {}
-                    Ok(erased) => tracing::info!(erased, "subjects past their retention date erased"),
+                    Ok(erased) => {
+                        tracing::info!(erased, "subjects past their retention date erased")
+                    }
                     Err(error) => tracing::error!(%error, "retention sweep failed"),
                 }
             }

@@ -126,7 +126,10 @@ struct VerifyView {
     pipeline: String,
 }
 
-async fn probe(multipart: Multipart, query: &JudgeQuery) -> Result<IdentifyRequest, UploadRejection> {
+async fn probe(
+    multipart: Multipart,
+    query: &JudgeQuery,
+) -> Result<IdentifyRequest, UploadRejection> {
     let mut parts = read_walk_parts(multipart).await?;
     if parts.amcs.len() != 1 {
         return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());

@@ -302,9 +302,9 @@ async fn upload_samples(
             request_id.as_deref(),
         )
         .await?;
-    if outcome.created.is_empty()
-        && let Some((_, error)) = outcome.rejected.into_iter().next()
-    {
+    let mut outcome = outcome;
+    if outcome.created.is_empty() && !outcome.rejected.is_empty() {
+        let (_, error) = outcome.rejected.remove(0);
         return Err(error.into());
     }
     let result = UploadResult {

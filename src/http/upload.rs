@@ -32,7 +32,10 @@ fn multipart_error(error: MultipartError) -> ApiError {
         // Re-raised as a bare 413 so the problem layer gives it its stable type.
         return ApiError(ServiceError::invalid("body", "payload-too-large"));
     }
-    ApiError(ServiceError::invalid("body", format!("malformed multipart body: {error}")))
+    ApiError(ServiceError::invalid(
+        "body",
+        format!("malformed multipart body: {error}"),
+    ))
 }
 
 /// Reads every part; unknown part names are refused.
@@ -45,9 +48,10 @@ pub async fn read_walk_parts(mut multipart: Multipart) -> Result<WalkParts, Uplo
             Err(error) => return Err(UploadRejection::from_multipart(error)),
         };
         let name = field.name().unwrap_or_default().to_string();
-        let file_name = field
-            .file_name()
-            .map_or_else(|| format!("{name}-{}", parts.amcs.len() + 1), str::to_string);
+        let file_name = field.file_name().map_or_else(
+            || format!("{name}-{}", parts.amcs.len() + 1),
+            str::to_string,
+        );
         let bytes = field
             .bytes()
             .await
@@ -94,9 +98,11 @@ impl UploadRejection {
 impl axum::response::IntoResponse for UploadRejection {
     fn into_response(self) -> axum::response::Response {
         match self {
-            UploadRejection::TooLarge => super::error::Problem::for_status(StatusCode::PAYLOAD_TOO_LARGE)
-                .detail("the upload exceeds this route's body limit")
-                .into_response(),
+            UploadRejection::TooLarge => {
+                super::error::Problem::for_status(StatusCode::PAYLOAD_TOO_LARGE)
+                    .detail("the upload exceeds this route's body limit")
+                    .into_response()
+            }
             UploadRejection::Api(error) => error.into_response(),
         }
     }

@@ -1,8 +1,8 @@
 //! Idempotency keys on creating calls: claim, replay, or refuse a reuse with another request.
 
+use super::Service;
 use super::error::ServiceError;
 use super::time::now_ms;
-use super::Service;
 use crate::store::IdempotencyClaim;
 
 /// A stored answer to replay.

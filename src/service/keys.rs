@@ -10,7 +10,19 @@ use std::sync::RwLock;
 use subtle::ConstantTimeEq;
 
 /// What a key may do.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+    utoipa::ToSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Scope {
     /// Everything, including keys and the audit trail.
@@ -160,12 +172,31 @@ impl KeyRing {
 
     /// Whether any key exists (revoked ones included).
     pub fn is_empty(&self) -> bool {
-        self.by_id.read().unwrap_or_else(|e| e.into_inner()).is_empty()
+        self.by_id
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_empty()
     }
 
-    /// Checks a presented key text.
-    pub fn authenticate(&self, text: &str) -> Result<Principal, ServiceError> {
+    /// Checks a presented key text; a key id not in the cache is looked up in the store once (a
+    /// key made by the CLI while the server runs).
+    pub async fn authenticate(&self, store: &Store, text: &str) -> Result<Principal, ServiceError> {
         let id = key_id(text).ok_or(ServiceError::Unauthenticated)?;
+        let cached = self
+            .by_id
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .contains_key(id);
+        if !cached && let Some(row) = store.key(id).await? {
+            self.by_id
+                .write()
+                .unwrap_or_else(|e| e.into_inner())
+                .insert(row.id.clone(), row);
+        }
+        self.check(id, text)
+    }
+
+    fn check(&self, id: &str, text: &str) -> Result<Principal, ServiceError> {
         let presented = hash_key(text);
         let map = self.by_id.read().unwrap_or_else(|e| e.into_inner());
         let row = map.get(id).ok_or(ServiceError::Unauthenticated)?;
@@ -206,7 +237,10 @@ impl KeyRing {
                 "a key must look like gk_<id>_<at least 32 random characters>",
             ));
         }
-        Ok(self.insert(store, name, scopes, text.to_string()).await?.info)
+        Ok(self
+            .insert(store, name, scopes, text.to_string())
+            .await?
+            .info)
     }
 
     async fn insert(
@@ -217,7 +251,10 @@ impl KeyRing {
         secret: String,
     ) -> Result<NewKey, ServiceError> {
         if scopes.is_empty() {
-            return Err(ServiceError::invalid("scopes", "at least one scope is needed"));
+            return Err(ServiceError::invalid(
+                "scopes",
+                "at least one scope is needed",
+            ));
         }
         let id = key_id(&secret).unwrap_or_default().to_string();
         let row = KeyRow {
@@ -303,7 +340,10 @@ mod tests {
 
     #[test]
     fn key_ids_need_a_long_secret() {
-        assert_eq!(key_id("gk_ab12_0123456789abcdef0123456789abcdef"), Some("ab12"));
+        assert_eq!(
+            key_id("gk_ab12_0123456789abcdef0123456789abcdef"),
+            Some("ab12")
+        );
         assert_eq!(key_id("gk_ab12_short"), None);
         assert_eq!(key_id("Bearer x"), None);
     }

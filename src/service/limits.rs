@@ -31,9 +31,7 @@ impl RateLimiter {
         }
         let now = Instant::now();
         let mut buckets = self.buckets.lock().unwrap_or_else(|e| e.into_inner());
-        let (tokens, last) = buckets
-            .entry(key.to_string())
-            .or_insert((self.burst, now));
+        let (tokens, last) = buckets.entry(key.to_string()).or_insert((self.burst, now));
         let refill = now.duration_since(*last).as_secs_f64() * self.rate_per_s;
         *tokens = (*tokens + refill).min(self.burst);
         *last = now;

@@ -102,7 +102,10 @@ impl Service {
         store.migrate().await?;
         let interrupted = store.fail_interrupted_jobs(now_ms()).await?;
         if interrupted > 0 {
-            tracing::warn!(interrupted, "training jobs interrupted by a restart marked failed");
+            tracing::warn!(
+                interrupted,
+                "training jobs interrupted by a restart marked failed"
+            );
         }
         let service = Service {
             limiter: RateLimiter::new(config.rate_per_s, config.rate_burst),
@@ -196,8 +199,8 @@ impl Service {
     }
 
     /// Checks a presented key and takes a token from its rate limit.
-    pub fn authenticate(&self, key_text: &str) -> Result<Principal, ServiceError> {
-        let principal = self.keys.authenticate(key_text)?;
+    pub async fn authenticate(&self, key_text: &str) -> Result<Principal, ServiceError> {
+        let principal = self.keys.authenticate(&self.store, key_text).await?;
         self.limiter.check(&principal.key_id)?;
         Ok(principal)
     }
@@ -244,6 +247,11 @@ impl Service {
             self.erase_subject("retention", id, None).await?;
         }
         Ok(expired.len())
+    }
+
+    /// Reloads the keys from the store (revocations made by the CLI or another replica).
+    pub async fn refresh_keys(&self) -> Result<(), ServiceError> {
+        self.keys.load(&self.store).await
     }
 
     /// Closes the database.

@@ -195,9 +195,13 @@ impl Service {
         })?;
         let asf = match request.asf {
             Some(asf) => asf,
-            None => self.store().subject_skeleton(subject_id).await?.ok_or_else(|| {
-                ServiceError::invalid("asf", "the subject has no stored skeleton; upload one")
-            })?,
+            None => self
+                .store()
+                .subject_skeleton(subject_id)
+                .await?
+                .ok_or_else(|| {
+                    ServiceError::invalid("asf", "the subject has no stored skeleton; upload one")
+                })?,
         };
         let limits = self.config().walks.clone();
         let amc = request.amc;

@@ -75,7 +75,8 @@ pub fn check_subject_id(id: &str) -> Result<(), ServiceError> {
 }
 
 fn check_text(field: &str, value: &str, max: usize) -> Result<(), ServiceError> {
-    if value.trim().is_empty() || value.chars().count() > max || value.chars().any(char::is_control) {
+    if value.trim().is_empty() || value.chars().count() > max || value.chars().any(char::is_control)
+    {
         return Err(ServiceError::invalid(
             field,
             format!("1 to {max} printable characters"),
@@ -120,8 +121,14 @@ impl Service {
             }
             other => other?,
         }
-        self.audit(&who.key_id, "subject.create", Some(&new.id), request_id, "ok")
-            .await;
+        self.audit(
+            &who.key_id,
+            "subject.create",
+            Some(&new.id),
+            request_id,
+            "ok",
+        )
+        .await;
         self.subject(who, &new.id).await
     }
 
@@ -198,7 +205,10 @@ impl Service {
     ) -> Result<UploadOutcome, ServiceError> {
         who.require(Scope::Enroll)?;
         if upload.amcs.is_empty() {
-            return Err(ServiceError::invalid("amc", "at least one AMC file is needed"));
+            return Err(ServiceError::invalid(
+                "amc",
+                "at least one AMC file is needed",
+            ));
         }
         let stored_asf = self
             .store()

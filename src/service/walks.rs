@@ -83,7 +83,8 @@ pub fn read_walk(
     limits: &WalkLimits,
 ) -> Result<Walk, ServiceError> {
     let reader = maybe_decompress(amc).map_err(|e| io_error("amc", e))?;
-    let mut motion = parse_amc(reader, &skeleton, &limits.read).map_err(|e| upload_error("amc", e))?;
+    let mut motion =
+        parse_amc(reader, &skeleton, &limits.read).map_err(|e| upload_error("amc", e))?;
     motion.frame_rate_hz = limits.frame_rate_hz;
     if motion.frames() < limits.min_frames {
         return Err(ServiceError::QualityGate {

@@ -65,6 +65,18 @@ impl Store {
         Ok(rows.iter().map(from_row).collect::<Result<_, _>>()?)
     }
 
+    /// One key by id.
+    pub async fn key(&self, id: &str) -> Result<Option<KeyRow>, StoreError> {
+        let row = sqlx::query(
+            "SELECT id, name, scopes, key_hash, created_at, expires_at, revoked_at FROM api_keys \
+             WHERE id = $1",
+        )
+        .bind(id)
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(row.as_ref().map(from_row).transpose()?)
+    }
+
     /// Revokes a key at `now`.
     pub async fn revoke_key(&self, id: &str, now: i64) -> Result<(), StoreError> {
         let done =

@@ -88,19 +88,30 @@ impl Store {
     /// Connects to `url` (`sqlite://path?mode=rwc`, `sqlite::memory:`, `postgres://...`).
     pub async fn connect(url: &str) -> Result<Store, StoreError> {
         install_default_drivers();
-        let in_memory = url.contains(":memory:");
+        // SQLite has one writer: one connection serialises writes (no SQLITE_BUSY on a read
+        // transaction upgrading to a write) and keeps an in-memory database alive.
+        let sqlite = url.starts_with("sqlite");
         let pool = AnyPoolOptions::new()
-            // One connection keeps an in-memory database alive and shared.
-            .max_connections(if in_memory { 1 } else { 8 })
-            .min_connections(if in_memory { 1 } else { 0 })
+            .max_connections(if sqlite { 1 } else { 8 })
+            .min_connections(if sqlite { 1 } else { 0 })
             .idle_timeout(None)
             .connect(url)
             .await?;
-        if url.starts_with("sqlite") {
-            // Readers do not wait for writers, and writers wait a while instead of failing.
-            sqlx::query("PRAGMA journal_mode = WAL").execute(&pool).await.ok();
-            sqlx::query("PRAGMA busy_timeout = 5000").execute(&pool).await?;
-            sqlx::query("PRAGMA foreign_keys = ON").execute(&pool).await?;
+        if sqlite {
+            // WAL: other processes (the `keys` CLI) can read and write while the server runs.
+            sqlx::query("PRAGMA journal_mode = WAL")
+                .execute(&pool)
+                .await
+                .ok();
+            sqlx::query("PRAGMA synchronous = NORMAL")
+                .execute(&pool)
+                .await?;
+            sqlx::query("PRAGMA busy_timeout = 5000")
+                .execute(&pool)
+                .await?;
+            sqlx::query("PRAGMA foreign_keys = ON")
+                .execute(&pool)
+                .await?;
         }
         Ok(Store { pool })
     }

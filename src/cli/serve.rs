@@ -1,0 +1,164 @@
+//! `gaitkeeper serve`: the HTTP service over an embedded SQLite file (or PostgreSQL), and
+//! `gaitkeeper openapi`: print the API description it serves.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use gaitkeeper::http::{self, AppState, HttpConfig};
+use gaitkeeper::service::{Service, ServiceConfig};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Where the data lives, shared by `serve` and `keys`.
+#[derive(Debug, Clone, Args)]
+pub struct DataArgs {
+    /// Directory of the SQLite database (created if missing).
+    #[arg(long, env = "GAITKEEPER_DATA", default_value = "gaitkeeper-data")]
+    pub data: PathBuf,
+    /// A database URL instead of the SQLite file in `--data` (e.g. `postgres://...`).
+    #[arg(long, env = "GAITKEEPER_DATABASE_URL")]
+    pub database_url: Option<String>,
+}
+
+impl DataArgs {
+    /// The database URL to connect to.
+    pub fn url(&self) -> Result<String> {
+        if let Some(url) = &self.database_url {
+            return Ok(url.clone());
+        }
+        std::fs::create_dir_all(&self.data)
+            .with_context(|| format!("cannot create {}", self.data.display()))?;
+        Ok(sqlite_url(&self.data.join("gaitkeeper.db")))
+    }
+}
+
+fn sqlite_url(path: &Path) -> String {
+    format!("sqlite://{}?mode=rwc", path.display())
+}
+
+/// Arguments of `serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, env = "GAITKEEPER_BIND", default_value = "127.0.0.1:8080")]
+    bind: String,
+    #[command(flatten)]
+    data: DataArgs,
+    /// Largest walk upload in MiB.
+    #[arg(long, env = "GAITKEEPER_MAX_UPLOAD_MIB", default_value_t = 32)]
+    max_upload_mib: usize,
+    /// Seconds a request may take to start answering.
+    #[arg(long, env = "GAITKEEPER_REQUEST_TIMEOUT_S", default_value_t = 60)]
+    request_timeout_s: u64,
+    /// Sustained requests per second per key (0 = unlimited).
+    #[arg(long, env = "GAITKEEPER_RATE_PER_S", default_value_t = 20.0)]
+    rate_per_s: f64,
+    /// Burst of requests per key.
+    #[arg(long, env = "GAITKEEPER_RATE_BURST", default_value_t = 40)]
+    rate_burst: u32,
+    /// Threads for parsing and scoring (default: all cores).
+    #[arg(long, env = "GAITKEEPER_CPU_WORKERS")]
+    cpu_workers: Option<usize>,
+    /// Requests that may wait for a CPU thread before 503.
+    #[arg(long, env = "GAITKEEPER_CPU_QUEUE", default_value_t = 64)]
+    cpu_queue: usize,
+    /// EM restarts when training (fewer is faster).
+    #[arg(long, env = "GAITKEEPER_TRAIN_RESTARTS")]
+    train_restarts: Option<usize>,
+    /// Log format: `json` or `text`.
+    #[arg(long, env = "GAITKEEPER_LOG_FORMAT", default_value = "json")]
+    log_format: String,
+}
+
+fn init_logs(format: &str) {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("GAITKEEPER_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt().with_env_filter(filter);
+    let _ = if format == "text" {
+        builder.try_init()
+    } else {
+        builder.json().flatten_event(true).try_init()
+    };
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = terminate => {},
+    }
+}
+
+/// Runs the server until SIGINT or SIGTERM.
+pub fn run(args: &ServeArgs) -> Result<()> {
+    init_logs(&args.log_format);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async {
+        let mut config = ServiceConfig::new(args.data.url()?);
+        config.rate_per_s = args.rate_per_s;
+        config.rate_burst = args.rate_burst;
+        config.cpu_queue = args.cpu_queue;
+        if let Some(workers) = args.cpu_workers {
+            config.cpu_workers = workers;
+        }
+        if let Some(restarts) = args.train_restarts {
+            config.train.restarts = restarts.max(1);
+        }
+        config.bootstrap_admin_key = std::env::var("GAITKEEPER_ADMIN_KEY").ok();
+        let service = Service::open(config)
+            .await
+            .context("cannot open the store")?;
+        if service.keys().is_empty() {
+            tracing::warn!(
+                "no API key exists: create one with `gaitkeeper keys create --scope admin` \
+                 or start with GAITKEEPER_ADMIN_KEY"
+            );
+        }
+        let http = HttpConfig {
+            max_upload_bytes: args.max_upload_mib << 20,
+            request_timeout: Duration::from_secs(args.request_timeout_s),
+            ..HttpConfig::default()
+        };
+        let listener = tokio::net::TcpListener::bind(&args.bind)
+            .await
+            .with_context(|| format!("cannot listen on {}", args.bind))?;
+        tracing::info!(address = %listener.local_addr()?, "listening");
+        let state = AppState::new(service.clone(), http);
+        http::serve(listener, state, shutdown_signal()).await?;
+        service.close().await;
+        tracing::info!("stopped");
+        Ok(())
+    })
+}
+
+/// Arguments of `openapi`.
+#[derive(Debug, Args)]
+pub struct OpenApiArgs {
+    /// Print JSON instead of YAML.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Prints the OpenAPI document (`gaitkeeper openapi > openapi.yaml`).
+pub fn run_openapi(args: &OpenApiArgs) -> Result<()> {
+    if args.json {
+        println!("{}", http::openapi().to_pretty_json()?);
+    } else {
+        print!("{}", http::openapi_yaml());
+    }
+    Ok(())
+}

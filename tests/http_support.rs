@@ -1,0 +1,205 @@
+//! Shared helpers of the HTTP tests: an in-process server on 127.0.0.1 port 0 over a SQLite file,
+//! and upload helpers for the CMU walks. Included by the `http_*` tests with `#[path]`.
+#![allow(dead_code)]
+
+use gaitkeeper::http::{self, AppState, HttpConfig};
+use gaitkeeper::service::{Service, ServiceConfig};
+use reqwest::multipart::{Form, Part};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+/// The bootstrap admin key every test server starts with.
+pub const ADMIN_KEY: &str =
+    "gk_testadmin_00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+
+/// A running server.
+pub struct Server {
+    /// `http://127.0.0.1:PORT`.
+    pub base: String,
+    shutdown: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// Settings for a test server.
+#[derive(Clone)]
+pub struct Options {
+    /// The SQLite file.
+    pub db: PathBuf,
+    /// Requests per second per key.
+    pub rate_per_s: f64,
+    /// Largest upload.
+    pub max_upload_bytes: usize,
+}
+
+impl Options {
+    /// Defaults over `db`: rate limits off, 8 MiB uploads.
+    pub fn new(db: PathBuf) -> Options {
+        Options {
+            db,
+            rate_per_s: 0.0,
+            max_upload_bytes: 8 << 20,
+        }
+    }
+}
+
+impl Server {
+    /// Starts a server on its own thread and runtime.
+    pub fn start(options: Options) -> Server {
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(tracing_subscriber::EnvFilter::new(
+                std::env::var("GAITKEEPER_LOG").unwrap_or_else(|_| "warn".into()),
+            ))
+            .with_test_writer()
+            .try_init();
+        let (tx, rx) = mpsc::channel();
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()
+                .expect("runtime");
+            runtime.block_on(async move {
+                let mut config =
+                    ServiceConfig::new(format!("sqlite://{}?mode=rwc", options.db.display()));
+                config.bootstrap_admin_key = Some(ADMIN_KEY.to_string());
+                config.train.restarts = 1;
+                config.train.max_iter = 30;
+                config.rate_per_s = options.rate_per_s;
+                config.rate_burst = 3;
+                let service = Service::open(config).await.expect("service opens");
+                let http_config = HttpConfig {
+                    max_upload_bytes: options.max_upload_bytes,
+                    ..HttpConfig::default()
+                };
+                let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+                    .await
+                    .expect("bind");
+                tx.send(listener.local_addr().expect("address")).ok();
+                let state = AppState::new(service.clone(), http_config);
+                http::serve(listener, state, async {
+                    stop_rx.await.ok();
+                })
+                .await
+                .expect("serve");
+                service.close().await;
+            });
+        });
+        let address = rx.recv().expect("server started");
+        Server {
+            base: format!("http://{address}"),
+            shutdown: Some(stop_tx),
+            thread: Some(thread),
+        }
+    }
+
+    /// A URL on this server.
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    /// Stops the server and waits for it to drain.
+    pub fn stop(mut self) {
+        self.halt();
+    }
+
+    fn halt(&mut self) {
+        if let Some(stop) = self.shutdown.take() {
+            stop.send(()).ok();
+        }
+        if let Some(thread) = self.thread.take() {
+            thread.join().ok();
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        self.halt();
+    }
+}
+
+/// A fresh temporary directory under the target directory.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
+        "{name}-{}-{}",
+        std::process::id(),
+        gaitkeeper::service::random_hex(4)
+    ));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Path of a CMU file, e.g. `cmu("07/07.asf")`.
+pub fn cmu(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/cmu/subjects")
+        .join(relative)
+}
+
+/// Bytes of a CMU file.
+pub fn cmu_bytes(relative: &str) -> Vec<u8> {
+    std::fs::read(cmu(relative)).expect("CMU file")
+}
+
+/// The ASF of subject `ss`.
+pub fn asf(ss: &str) -> Vec<u8> {
+    cmu_bytes(&format!("{ss}/{ss}.asf"))
+}
+
+/// The gzip AMC of trial `ss_tt`.
+pub fn amc(ss: &str, tt: &str) -> Vec<u8> {
+    cmu_bytes(&format!("{ss}/{ss}_{tt}.amc.gz"))
+}
+
+/// The plain-text AMC of trial `ss_tt`.
+pub fn amc_text(ss: &str, tt: &str) -> String {
+    use std::io::Read;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(&amc(ss, tt)[..])
+        .read_to_string(&mut text)
+        .expect("gzip");
+    text
+}
+
+/// A multipart form with an optional ASF and AMC parts.
+pub fn walk_form(asf: Option<Vec<u8>>, amcs: Vec<(String, Vec<u8>)>) -> Form {
+    let mut form = Form::new();
+    if let Some(asf) = asf {
+        form = form.part("asf", Part::bytes(asf).file_name("skeleton.asf"));
+    }
+    for (name, bytes) in amcs {
+        form = form.part("amc", Part::bytes(bytes).file_name(name));
+    }
+    form
+}
+
+/// A client that sends `key` as a bearer token.
+pub fn client() -> reqwest::Client {
+    reqwest::Client::builder()
+        .timeout(std::time::Duration::from_secs(120))
+        .build()
+        .expect("client")
+}
+
+/// Checks a problem+json answer and returns its body.
+pub async fn problem(response: reqwest::Response, status: u16, kind: &str) -> serde_json::Value {
+    assert_eq!(response.status().as_u16(), status, "status");
+    let content_type = response
+        .headers()
+        .get("content-type")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default()
+        .to_string();
+    let body: serde_json::Value = response.json().await.expect("problem body");
+    assert_eq!(content_type, "application/problem+json", "{body}");
+    assert_eq!(
+        body["type"],
+        format!("urn:gaitkeeper:problem:{kind}"),
+        "{body}"
+    );
+    assert_eq!(body["status"], status, "{body}");
+    assert!(body["request_id"].is_string(), "{body}");
+    body
+}
