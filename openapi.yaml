@@ -1,0 +1,1604 @@
+openapi: 3.1.0
+info:
+  title: gaitkeeper
+  description: Recognise people by their gait and generate walks in their style. Errors are RFC 9457 problem+json.
+  license:
+    name: MIT OR Apache-2.0
+    identifier: MIT OR Apache-2.0
+  version: 0.1.0
+paths:
+  /health/live:
+    get:
+      tags:
+      - operations
+      operationId: live
+      responses:
+        '200':
+          description: The process is up
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /health/ready:
+    get:
+      tags:
+      - operations
+      operationId: ready
+      responses:
+        '200':
+          description: Migrated, registry loaded, database answering
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+        '503':
+          description: Not ready (starting, draining, or database down)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /metrics:
+    get:
+      tags:
+      - operations
+      operationId: metrics
+      responses:
+        '200':
+          description: Prometheus text exposition
+          content:
+            text/plain: {}
+  /v1/audit:
+    get:
+      tags:
+      - admin
+      operationId: audit
+      parameters:
+      - name: before
+        in: query
+        description: Only events before this Unix time in milliseconds (the `next_before` of the previous page).
+        required: false
+        schema:
+          type: integer
+          format: int64
+      - name: limit
+        in: query
+        description: Page size, 1 to 500 (default 100).
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 500
+          minimum: 1
+      responses:
+        '200':
+          description: Newest events first
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/AuditList'
+      security:
+      - bearer:
+        - admin
+  /v1/identify:
+    post:
+      tags:
+      - recognition
+      operationId: identify
+      parameters:
+      - name: top_k
+        in: query
+        description: Candidates returned, 1 to 100 (default 5).
+        required: false
+        schema:
+          type: integer
+          maximum: 100
+          minimum: 1
+      - name: threshold
+        in: query
+        description: Override of the decision threshold on the normalised score (default -2.5).
+        required: false
+        schema:
+          type: number
+          format: double
+      - name: min_speed_m_s
+        in: query
+        description: Override of the quality gate's walking-speed floor in m/s (0 for treadmills; default 0.1).
+        required: false
+        schema:
+          type: number
+          format: double
+          minimum: 0
+      requestBody:
+        description: 'The probe walk: `asf` and `amc` (plain or gzip)'
+        content:
+          multipart/form-data:
+            schema:
+              $ref: '#/components/schemas/WalkForm'
+        required: true
+      responses:
+        '200':
+          description: Decision, threshold, top candidates
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/IdentifyView'
+        '413':
+          description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Unreadable walk (with line/column), layout mismatch, or too short
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '503':
+          description: Saturated
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - identify
+  /v1/jobs/{job_id}:
+    get:
+      tags:
+      - training
+      operationId: get_job
+      parameters:
+      - name: job_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: State and progress
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+        '404':
+          description: No such job
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+  /v1/keys:
+    get:
+      tags:
+      - admin
+      operationId: list_keys
+      responses:
+        '200':
+          description: Every key, revoked ones included
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/KeyList'
+      security:
+      - bearer:
+        - admin
+    post:
+      tags:
+      - admin
+      operationId: create_key
+      parameters:
+      - name: Idempotency-Key
+        in: header
+        description: Makes retries safe
+        required: false
+        schema:
+          type:
+          - string
+          - 'null'
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NewKeyBody'
+        required: true
+      responses:
+        '201':
+          description: Created; the secret is shown once
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/KeyCreated'
+        '403':
+          description: Not an admin key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid fields
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - admin
+  /v1/keys/{key_id}:
+    delete:
+      tags:
+      - admin
+      operationId: revoke_key
+      parameters:
+      - name: key_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '204':
+          description: Revoked
+        '404':
+          description: No such live key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - admin
+  /v1/keys/{key_id}/rotate:
+    post:
+      tags:
+      - admin
+      operationId: rotate_key
+      parameters:
+      - name: key_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: grace_s
+        in: query
+        description: Seconds the old key keeps working (default 86400; 0 = stop now).
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 2592000
+          minimum: 0
+      responses:
+        '201':
+          description: A new key with the same scopes; the old one expires after the grace period
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/KeyCreated'
+        '404':
+          description: No such live key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - admin
+  /v1/subjects:
+    get:
+      tags:
+      - subjects
+      operationId: list_subjects
+      parameters:
+      - name: cursor
+        in: query
+        description: '`next_cursor` of the previous page.'
+        required: false
+        schema:
+          type: string
+      - name: limit
+        in: query
+        description: Page size, 1 to 100 (default 20).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 100
+          minimum: 1
+      responses:
+        '200':
+          description: A page of subjects in id order
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SubjectList'
+      security:
+      - bearer:
+        - read
+    post:
+      tags:
+      - subjects
+      operationId: create_subject
+      parameters:
+      - name: Idempotency-Key
+        in: header
+        description: Makes retries safe
+        required: false
+        schema:
+          type:
+          - string
+          - 'null'
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/NewSubjectBody'
+        required: true
+      responses:
+        '201':
+          description: Enrolled
+          headers:
+            location:
+              schema:
+                type: string
+              description: The subject's URL
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SubjectView'
+        '409':
+          description: The id is taken
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid fields
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/import:
+    post:
+      tags:
+      - bundles
+      operationId: import_bundle
+      parameters:
+      - name: Idempotency-Key
+        in: header
+        description: Makes retries safe
+        required: false
+        schema:
+          type:
+          - string
+          - 'null'
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Bundle'
+        required: true
+      responses:
+        '201':
+          description: Imported; its active version serves at once
+          headers:
+            location:
+              schema:
+                type: string
+              description: The subject's URL
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Imported'
+        '409':
+          description: The subject exists
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Bad checksum or content
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}:
+    get:
+      tags:
+      - subjects
+      operationId: get_subject
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: The subject
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SubjectView'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+    delete:
+      tags:
+      - subjects
+      operationId: delete_subject
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: 'Erased: samples, every model version, jobs, cached state'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ErasureView'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/export:
+    get:
+      tags:
+      - bundles
+      operationId: export_subject
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: The subject and every model version (no samples); `checksum` is sha256 of `payload`
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Bundle'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+  /v1/subjects/{subject_id}/generate:
+    post:
+      tags:
+      - generation
+      operationId: generate
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/GenerateBody'
+        required: true
+      responses:
+        '200':
+          description: The walk, streamed frame by frame (chunked); errors after the start travel as a trailing comment/event
+          content:
+            text/plain: {}
+            application/x-ndjson: {}
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: The subject has no model yet
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '501':
+          description: Generation is not in this build yet
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - generate
+  /v1/subjects/{subject_id}/models:
+    get:
+      tags:
+      - models
+      operationId: list_models
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: Every version, oldest first
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelList'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+  /v1/subjects/{subject_id}/models/{version}:
+    get:
+      tags:
+      - models
+      operationId: get_model
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: version
+        in: path
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: The version and its fit report
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelView'
+        '404':
+          description: No such version
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+  /v1/subjects/{subject_id}/models/{version}/activate:
+    post:
+      tags:
+      - models
+      operationId: activate_model
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: version
+        in: path
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: The version now serves
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ModelView'
+        '404':
+          description: No such version
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/samples:
+    get:
+      tags:
+      - samples
+      operationId: list_samples
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: The subject's samples, oldest first
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SampleList'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
+    post:
+      tags:
+      - samples
+      operationId: upload_samples
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: Idempotency-Key
+        in: header
+        description: Makes retries safe
+        required: false
+        schema:
+          type:
+          - string
+          - 'null'
+      requestBody:
+        description: '`asf` (optional when a skeleton is stored) and one or more `amc` parts; plain or gzip'
+        content:
+          multipart/form-data:
+            schema:
+              $ref: '#/components/schemas/WalkForm'
+        required: true
+      responses:
+        '201':
+          description: At least one sample stored; per-file results
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/UploadResult'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: No file could be stored; `line`/`column` locate the error
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/samples/{sample_id}:
+    delete:
+      tags:
+      - samples
+      operationId: delete_sample
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: sample_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '204':
+          description: Deleted
+        '404':
+          description: No such sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/train:
+    post:
+      tags:
+      - training
+      operationId: start_training
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: Idempotency-Key
+        in: header
+        description: Makes retries safe
+        required: false
+        schema:
+          type:
+          - string
+          - 'null'
+      responses:
+        '202':
+          description: Queued; poll the Location; the old version serves until the new one is active
+          headers:
+            location:
+              schema:
+                type: string
+              description: The job's URL
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobView'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: No samples yet
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '503':
+          description: Training queue full
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/verify:
+    post:
+      tags:
+      - recognition
+      operationId: verify
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: top_k
+        in: query
+        description: Candidates returned, 1 to 100 (default 5).
+        required: false
+        schema:
+          type: integer
+          maximum: 100
+          minimum: 1
+      - name: threshold
+        in: query
+        description: Override of the decision threshold on the normalised score (default -2.5).
+        required: false
+        schema:
+          type: number
+          format: double
+      - name: min_speed_m_s
+        in: query
+        description: Override of the quality gate's walking-speed floor in m/s (0 for treadmills; default 0.1).
+        required: false
+        schema:
+          type: number
+          format: double
+          minimum: 0
+      requestBody:
+        description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies'
+        content:
+          multipart/form-data:
+            schema:
+              $ref: '#/components/schemas/WalkForm'
+        required: true
+      responses:
+        '200':
+          description: Accepted or not, with the claimed subject's scores
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/VerifyView'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: The subject has no model yet
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Unreadable walk or layout mismatch
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - identify
+components:
+  schemas:
+    AuditList:
+      type: object
+      required:
+      - events
+      properties:
+        events:
+          type: array
+          items:
+            $ref: '#/components/schemas/AuditView'
+        next_before:
+          type:
+          - integer
+          - 'null'
+          format: int64
+    AuditView:
+      type: object
+      description: One audit event (never motion data).
+      required:
+      - id
+      - at
+      - at_ms
+      - actor
+      - action
+      - outcome
+      properties:
+        action:
+          type: string
+        actor:
+          type: string
+          description: Key id of the caller, or `retention`.
+        at:
+          type: string
+          format: date-time
+        at_ms:
+          type: integer
+          format: int64
+        id:
+          type: string
+        outcome:
+          type: string
+        request_id:
+          type:
+          - string
+          - 'null'
+        subject_id:
+          type:
+          - string
+          - 'null'
+    Bundle:
+      type: object
+      description: A bundle as exchanged.
+      required:
+      - format
+      - checksum
+      - payload
+      properties:
+        checksum:
+          type: string
+          description: '`sha256:` and the hex digest of `payload`.'
+        format:
+          type: string
+          description: Always `gaitkeeper-bundle/1`.
+        payload:
+          type: string
+          description: JSON text of the subject and its model versions.
+    CandidateView:
+      type: object
+      description: One subject's scores.
+      required:
+      - subject_id
+      - model_version
+      - score
+      - log_likelihood
+      - log_likelihood_per_frame
+      properties:
+        log_likelihood:
+          type: number
+          format: double
+          description: Raw log-likelihood of the walk's joint angles (nats).
+        log_likelihood_per_frame:
+          type: number
+          format: double
+          description: Raw log-likelihood per frame (ranking key).
+        model_version:
+          type: integer
+          format: int64
+          description: The model version that scored the walk.
+        score:
+          type: number
+          format: double
+          description: 'Normalised score: 0 fits as well as the subject''s training walks; compared with `threshold`.'
+        subject_id:
+          type: string
+    DecisionView:
+      type: string
+      description: '`match` or `unknown`.'
+      enum:
+      - match
+      - unknown
+    ErasureView:
+      type: object
+      description: What an erasure removed.
+      required:
+      - subject_id
+      - samples
+      - model_versions
+      - jobs
+      - registry_entry
+      properties:
+        jobs:
+          type: integer
+          format: int64
+          description: Training jobs deleted (running ones are cancelled).
+          minimum: 0
+        model_versions:
+          type: integer
+          format: int64
+          description: Model versions deleted.
+          minimum: 0
+        registry_entry:
+          type: boolean
+          description: Whether the active model was dropped from the in-memory registry.
+        samples:
+          type: integer
+          format: int64
+          description: Samples deleted.
+          minimum: 0
+        subject_id:
+          type: string
+    Format:
+      type: string
+      description: Output format of a generated walk.
+      enum:
+      - amc
+      - bvh
+      - ndjson
+    GenerateBody:
+      type: object
+      description: What to generate.
+      properties:
+        cycles:
+          type:
+          - integer
+          - 'null'
+          format: int32
+          description: Gait cycles, 1 to 50 (default 4).
+          maximum: 50
+          minimum: 1
+        format:
+          oneOf:
+          - $ref: '#/components/schemas/Format'
+            description: Output format (default `amc`; the `Accept` header may also choose).
+          - type: 'null'
+        method:
+          type:
+          - string
+          - 'null'
+          description: Generation method (default `sample`).
+        seed:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: 'Seed of the sampler (default 0): the same seed gives the same walk.'
+          minimum: 0
+      additionalProperties: false
+    Health:
+      type: object
+      description: Health status.
+      required:
+      - status
+      properties:
+        registry_models:
+          type:
+          - integer
+          - 'null'
+          description: Subjects with an active model (readiness only).
+          minimum: 0
+        status:
+          type: string
+          description: '`ok` or `unavailable`.'
+    IdentifyView:
+      type: object
+      description: Who the walk belongs to.
+      required:
+      - decision
+      - threshold
+      - candidates
+      - quality
+      - gallery_size
+      properties:
+        candidates:
+          type: array
+          items:
+            $ref: '#/components/schemas/CandidateView'
+          description: Best first, one per subject.
+        decision:
+          $ref: '#/components/schemas/DecisionView'
+        gallery_size:
+          type: integer
+          description: Subjects with a model.
+          minimum: 0
+        pipeline:
+          type:
+          - string
+          - 'null'
+          description: Pipeline of the models.
+        quality:
+          $ref: '#/components/schemas/QualityView'
+        reason:
+          oneOf:
+          - $ref: '#/components/schemas/ReasonView'
+          - type: 'null'
+        subject_id:
+          type:
+          - string
+          - 'null'
+          description: The matched subject.
+        threshold:
+          type: number
+          format: double
+          description: The threshold applied.
+    Imported:
+      type: object
+      description: The subject an import created.
+      required:
+      - subject_id
+      properties:
+        subject_id:
+          type: string
+    JobView:
+      type: object
+      description: A training job.
+      required:
+      - id
+      - subject_id
+      - state
+      - progress
+      - created_at
+      - updated_at
+      properties:
+        created_at:
+          type: string
+          format: date-time
+        error:
+          type:
+          - string
+          - 'null'
+          description: Why it failed.
+        id:
+          type: string
+        model_version:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The version produced (and activated) on success.
+        progress:
+          type: number
+          format: double
+          description: 0 to 1.
+        state:
+          type: string
+          description: '`queued`, `running`, `succeeded`, `failed` or `cancelled`.'
+        subject_id:
+          type: string
+        updated_at:
+          type: string
+          format: date-time
+    KeyCreated:
+      allOf:
+      - $ref: '#/components/schemas/KeyView'
+      - type: object
+        required:
+        - key
+        properties:
+          key:
+            type: string
+            description: 'The secret: send as `Authorization: Bearer <key>`.'
+      description: 'A new key: `key` is shown this once and stored only as a hash.'
+    KeyList:
+      type: object
+      required:
+      - keys
+      properties:
+        keys:
+          type: array
+          items:
+            $ref: '#/components/schemas/KeyView'
+    KeyView:
+      type: object
+      description: A key's description (never its secret).
+      required:
+      - id
+      - name
+      - scopes
+      - created_at
+      properties:
+        created_at:
+          type: string
+          format: date-time
+        expires_at:
+          type:
+          - string
+          - 'null'
+          format: date-time
+          description: When the key stops working (after a rotation).
+        id:
+          type: string
+        name:
+          type: string
+        revoked_at:
+          type:
+          - string
+          - 'null'
+          format: date-time
+        scopes:
+          type: array
+          items:
+            $ref: '#/components/schemas/Scope'
+    ModelList:
+      type: object
+      required:
+      - models
+      properties:
+        active_version:
+          type:
+          - integer
+          - 'null'
+          format: int64
+        models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelView'
+    ModelView:
+      type: object
+      description: One immutable model version.
+      required:
+      - subject_id
+      - version
+      - active
+      - created_at
+      - pipeline
+      - sample_ids
+      - fit_report
+      properties:
+        active:
+          type: boolean
+          description: Whether this version serves.
+        created_at:
+          type: string
+          format: date-time
+        fit_report:
+          type: object
+          description: The EM fit report.
+        pipeline:
+          type: string
+          description: Feature extraction and HMM settings that produced it.
+        sample_ids:
+          type: array
+          items:
+            type: string
+          description: Samples it was trained on.
+        subject_id:
+          type: string
+        version:
+          type: integer
+          format: int64
+    NewKeyBody:
+      type: object
+      required:
+      - name
+      - scopes
+      properties:
+        name:
+          type: string
+          description: A label for the key's holder.
+          maxLength: 100
+          minLength: 1
+        scopes:
+          type: array
+          items:
+            $ref: '#/components/schemas/Scope'
+          description: 'Scopes: `admin`, `enroll`, `identify`, `generate`, `read`.'
+          minItems: 1
+      additionalProperties: false
+    NewSubjectBody:
+      type: object
+      description: A subject to enroll.
+      required:
+      - id
+      - display_name
+      - consent_ref
+      properties:
+        consent_ref:
+          type: string
+          description: Reference to the consent record held by the operator.
+          maxLength: 200
+          minLength: 1
+        display_name:
+          type: string
+          description: Display name.
+          maxLength: 200
+          minLength: 1
+        id:
+          type: string
+          description: 'Caller-chosen id: 1 to 64 of `A-Z a-z 0-9 . _ -`.'
+          maxLength: 64
+          minLength: 1
+          pattern: ^[A-Za-z0-9._-]{1,64}$
+        retain_until:
+          type:
+          - string
+          - 'null'
+          format: date
+          description: Date after which the subject is erased automatically.
+      additionalProperties: false
+    Problem:
+      type: object
+      description: A problem document (RFC 9457) with gaitkeeper's extension members.
+      required:
+      - type
+      - title
+      - status
+      properties:
+        code:
+          type:
+          - string
+          - 'null'
+          description: Stable code of an upload error or quality-gate failure, e.g. `unknown-bone`, `too-short`.
+        column:
+          type:
+          - integer
+          - 'null'
+          description: 1-based column of an upload error.
+          minimum: 0
+        detail:
+          type:
+          - string
+          - 'null'
+          description: What happened this time.
+        field:
+          type:
+          - string
+          - 'null'
+          description: The field or upload part at fault.
+        instance:
+          type:
+          - string
+          - 'null'
+          description: The request path.
+        line:
+          type:
+          - integer
+          - 'null'
+          description: 1-based line of an upload error (0 = the whole input).
+          minimum: 0
+        request_id:
+          type:
+          - string
+          - 'null'
+          description: The request id (also in the `x-request-id` header).
+        required_scope:
+          type:
+          - string
+          - 'null'
+          description: Scope the key lacks.
+        retry_after_s:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: Seconds to wait (also in `Retry-After`).
+          minimum: 0
+        status:
+          type: integer
+          format: int32
+          description: HTTP status.
+          minimum: 0
+        title:
+          type: string
+          description: Short summary of the type.
+        type:
+          type: string
+          description: Stable identifier of the problem type, e.g. `urn:gaitkeeper:problem:not-found`.
+    Quality:
+      type: object
+      description: What the service thinks of an uploaded walk.
+      required:
+      - frames
+      - duration_s
+      - frame_rate_hz
+      - channels
+      - layout_ok
+      - warnings
+      properties:
+        channels:
+          type: integer
+          description: Joint-angle channels in the walk.
+          minimum: 0
+        duration_s:
+          type: number
+          format: double
+          description: Duration in seconds at the assumed frame rate.
+        frame_rate_hz:
+          type: number
+          format: double
+          description: The frame rate assumed.
+        frames:
+          type: integer
+          description: Frames read.
+          minimum: 0
+        layout_ok:
+          type: boolean
+          description: Whether the channels match the subject's other samples (or the model's).
+        warnings:
+          type: array
+          items:
+            type: string
+          description: What the reader accepted but the caller should know.
+    QualityView:
+      type: object
+      description: The input-quality gate, separate from the match threshold.
+      required:
+      - frames
+      - duration_s
+      - speed_m_s
+      - passed
+      - issues
+      properties:
+        duration_s:
+          type: number
+          format: double
+        frames:
+          type: integer
+          minimum: 0
+        issues:
+          type: array
+          items:
+            type: string
+        passed:
+          type: boolean
+        speed_m_s:
+          type: number
+          format: double
+    ReasonView:
+      type: string
+      description: Why the decision is unknown.
+      enum:
+      - below_threshold
+      - quality
+      - empty_gallery
+    RejectedFile:
+      type: object
+      description: A file that was not stored, and why.
+      required:
+      - file_name
+      - problem
+      properties:
+        file_name:
+          type: string
+        problem:
+          $ref: '#/components/schemas/Problem'
+    SampleList:
+      type: object
+      required:
+      - samples
+      properties:
+        samples:
+          type: array
+          items:
+            $ref: '#/components/schemas/SampleView'
+    SampleView:
+      type: object
+      description: A stored sample and its quality report.
+      required:
+      - id
+      - subject_id
+      - created_at
+      - frames
+      - quality
+      properties:
+        created_at:
+          type: string
+          format: date-time
+        file_name:
+          type:
+          - string
+          - 'null'
+          description: The uploaded file's name (uploads only).
+        frames:
+          type: integer
+          format: int64
+        id:
+          type: string
+        quality:
+          $ref: '#/components/schemas/Quality'
+        subject_id:
+          type: string
+    Scope:
+      type: string
+      description: What a key may do.
+      enum:
+      - admin
+      - enroll
+      - identify
+      - generate
+      - read
+    SubjectList:
+      type: object
+      description: One page of subjects.
+      required:
+      - subjects
+      properties:
+        next_cursor:
+          type:
+          - string
+          - 'null'
+          description: Pass as `cursor` for the next page; absent on the last page.
+        subjects:
+          type: array
+          items:
+            $ref: '#/components/schemas/SubjectView'
+    SubjectView:
+      type: object
+      description: An enrolled subject.
+      required:
+      - id
+      - display_name
+      - consent_ref
+      - created_at
+      - samples
+      - has_skeleton
+      properties:
+        active_version:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The model version that serves, when trained.
+        consent_ref:
+          type: string
+        created_at:
+          type: string
+          format: date-time
+        display_name:
+          type: string
+        has_skeleton:
+          type: boolean
+          description: Whether a skeleton is stored (AMC-only uploads possible).
+        id:
+          type: string
+        retain_until:
+          type:
+          - string
+          - 'null'
+          format: date
+        samples:
+          type: integer
+          format: int64
+          description: Stored samples.
+    UploadResult:
+      type: object
+      description: Per-file results of an upload.
+      required:
+      - samples
+      - rejected
+      properties:
+        rejected:
+          type: array
+          items:
+            $ref: '#/components/schemas/RejectedFile'
+          description: Files refused.
+        samples:
+          type: array
+          items:
+            $ref: '#/components/schemas/SampleView'
+          description: Files stored as samples.
+    VerifyView:
+      type: object
+      description: Whether the walk is the claimed subject's.
+      required:
+      - accepted
+      - candidate
+      - threshold
+      - quality
+      - pipeline
+      properties:
+        accepted:
+          type: boolean
+        candidate:
+          $ref: '#/components/schemas/CandidateView'
+        pipeline:
+          type: string
+        quality:
+          $ref: '#/components/schemas/QualityView'
+        threshold:
+          type: number
+          format: double
+    WalkForm:
+      type: object
+      description: The multipart form of a walk upload, for the API description.
+      required:
+      - amc
+      properties:
+        amc:
+          type: string
+          format: binary
+          description: The AMC motion (plain or gzip). Sample uploads may repeat this part.
+        asf:
+          type:
+          - string
+          - 'null'
+          format: binary
+          description: The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton.
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: An API key made by `gaitkeeper keys create` or `POST /v1/keys`
+tags:
+- name: subjects
+  description: 'Enrolled people: consent, retention, erasure'
+- name: samples
+  description: Uploaded walks with quality reports
+- name: training
+  description: Training jobs
+- name: models
+  description: Immutable model versions
+- name: recognition
+  description: Identify and verify
+- name: generation
+  description: Walks in a subject's style
+- name: bundles
+  description: Portable export and import
+- name: admin
+  description: API keys and the audit trail
+- name: operations
+  description: Health, metrics
