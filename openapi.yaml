@@ -19,6 +19,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Health'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /health/ready:
     get:
       tags:
@@ -37,6 +43,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /metrics:
     get:
       tags:
@@ -47,6 +59,12 @@ paths:
           description: Prometheus text exposition
           content:
             text/plain: {}
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/audit:
     get:
       tags:
@@ -76,6 +94,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/AuditList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -140,6 +164,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - identify
@@ -167,6 +197,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -182,6 +218,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/KeyList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -223,6 +265,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -242,6 +290,12 @@ paths:
           description: Revoked
         '404':
           description: No such live key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -282,6 +336,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -313,6 +373,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/SubjectList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -355,6 +421,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid fields
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -406,6 +478,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -429,6 +507,12 @@ paths:
                 $ref: '#/components/schemas/SubjectView'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -459,6 +543,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -482,6 +572,12 @@ paths:
                 $ref: '#/components/schemas/Bundle'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -530,6 +626,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - generate
@@ -553,6 +655,12 @@ paths:
                 $ref: '#/components/schemas/ModelList'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -590,6 +698,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -623,6 +737,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -646,6 +766,12 @@ paths:
                 $ref: '#/components/schemas/SampleList'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -703,6 +829,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -727,6 +859,12 @@ paths:
           description: Deleted
         '404':
           description: No such sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -779,6 +917,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '503':
           description: Training queue full
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -854,6 +998,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '422':
           description: Unreadable walk or layout mismatch
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:

@@ -49,12 +49,18 @@ async fn auth_scopes_rotation_and_revocation() {
     let server = Server::start(Options::new(dir.join("db.sqlite")));
     let http = client();
 
-    let missing = http.get(server.url("/v1/subjects")).send().await.expect("send");
+    let missing = http
+        .get(server.url("/v1/subjects"))
+        .send()
+        .await
+        .expect("send");
     assert!(missing.headers().contains_key("www-authenticate"));
     problem(missing, 401, "unauthenticated").await;
     let wrong = http
         .get(server.url("/v1/subjects"))
-        .bearer_auth("gk_testadmin_ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff")
+        .bearer_auth(
+            "gk_testadmin_ffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffffff",
+        )
         .send()
         .await
         .expect("send");
@@ -79,9 +85,17 @@ async fn auth_scopes_rotation_and_revocation() {
         .json()
         .await
         .expect("json");
-    assert!(!listed.to_string().contains(&reader_key), "secrets are never listed");
+    assert!(
+        !listed.to_string().contains(&reader_key),
+        "secrets are never listed"
+    );
 
-    let ok = http.get(server.url("/v1/subjects")).bearer_auth(&reader_key).send().await.expect("send");
+    let ok = http
+        .get(server.url("/v1/subjects"))
+        .bearer_auth(&reader_key)
+        .send()
+        .await
+        .expect("send");
     assert_eq!(ok.status(), 200);
     let forbidden = http
         .post(server.url("/v1/subjects"))
@@ -104,7 +118,10 @@ async fn auth_scopes_rotation_and_revocation() {
     let identify = http
         .post(server.url("/v1/identify"))
         .bearer_auth(&reader_key)
-        .multipart(walk_form(Some(asf("07")), vec![("a.amc".into(), amc("07", "01"))]))
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("a.amc".into(), amc("07", "01"))],
+        ))
         .send()
         .await
         .expect("send");
@@ -122,7 +139,12 @@ async fn auth_scopes_rotation_and_revocation() {
     let rotated: Value = rotated.json().await.expect("json");
     let new_key = rotated["key"].as_str().expect("key");
     for key in [reader_key.as_str(), new_key] {
-        let response = http.get(server.url("/v1/subjects")).bearer_auth(key).send().await.expect("send");
+        let response = http
+            .get(server.url("/v1/subjects"))
+            .bearer_auth(key)
+            .send()
+            .await
+            .expect("send");
         assert_eq!(response.status(), 200);
     }
     let revoked = http
@@ -132,7 +154,12 @@ async fn auth_scopes_rotation_and_revocation() {
         .await
         .expect("revoke");
     assert_eq!(revoked.status(), 204);
-    let after = http.get(server.url("/v1/subjects")).bearer_auth(new_key).send().await.expect("send");
+    let after = http
+        .get(server.url("/v1/subjects"))
+        .bearer_auth(new_key)
+        .send()
+        .await
+        .expect("send");
     problem(after, 401, "unauthenticated").await;
     let expired = http
         .post(server.url(&format!("/v1/keys/{id}/rotate?grace_s=0")))
@@ -141,7 +168,12 @@ async fn auth_scopes_rotation_and_revocation() {
         .await
         .expect("rotate");
     assert_eq!(expired.status(), 201);
-    let old = http.get(server.url("/v1/subjects")).bearer_auth(&reader_key).send().await.expect("send");
+    let old = http
+        .get(server.url("/v1/subjects"))
+        .bearer_auth(&reader_key)
+        .send()
+        .await
+        .expect("send");
     problem(old, 401, "unauthenticated").await;
     let bad_scope = http
         .post(server.url("/v1/keys"))
@@ -162,8 +194,18 @@ async fn framework_errors_are_problems() {
         ..Options::new(dir.join("db.sqlite"))
     });
     let http = client();
-    problem(http.get(server.url("/nowhere")).send().await.expect("send"), 404, "not-found").await;
-    let not_allowed = http.put(server.url("/v1/identify")).bearer_auth(ADMIN_KEY).send().await.expect("send");
+    problem(
+        http.get(server.url("/nowhere")).send().await.expect("send"),
+        404,
+        "not-found",
+    )
+    .await;
+    let not_allowed = http
+        .put(server.url("/v1/identify"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("send");
     assert!(not_allowed.headers().contains_key("allow"));
     problem(not_allowed, 405, "method-not-allowed").await;
     let huge = http
@@ -213,17 +255,47 @@ async fn framework_errors_are_problems() {
     let bad_query = http
         .post(server.url("/v1/identify?top_k=lots"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(Some(asf("07")), vec![("a.amc".into(), amc("07", "01"))]))
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("a.amc".into(), amc("07", "01"))],
+        ))
         .send()
         .await
         .expect("send");
     problem(bad_query, 400, "bad-request").await;
-    let live: Value = http.get(server.url("/health/live")).send().await.expect("live").json().await.expect("json");
+    let live: Value = http
+        .get(server.url("/health/live"))
+        .send()
+        .await
+        .expect("live")
+        .json()
+        .await
+        .expect("json");
     assert_eq!(live["status"], "ok");
-    let metrics = http.get(server.url("/metrics")).send().await.expect("metrics").text().await.expect("text");
-    assert!(metrics.contains("gaitkeeper_http_requests_total"), "{metrics}");
-    assert!(metrics.contains("gaitkeeper_http_request_duration_seconds"), "{metrics}");
-    let spec: Value = http.get(server.url("/openapi.json")).send().await.expect("spec").json().await.expect("json");
+    let metrics = http
+        .get(server.url("/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    assert!(
+        metrics.contains("gaitkeeper_http_requests_total"),
+        "{metrics}"
+    );
+    assert!(
+        metrics.contains("gaitkeeper_http_request_duration_seconds"),
+        "{metrics}"
+    );
+    let spec: Value = http
+        .get(server.url("/openapi.json"))
+        .send()
+        .await
+        .expect("spec")
+        .json()
+        .await
+        .expect("json");
     assert_eq!(spec["openapi"], "3.1.0");
     let docs = http.get(server.url("/docs/")).send().await.expect("docs");
     assert_eq!(docs.status(), 200);
@@ -253,10 +325,24 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         json!({"id": "ok", "display_name": "X", "consent_ref": "c", "retain_until": "2001-01-01"}),
         json!({"id": "ok", "display_name": "X", "consent_ref": "c", "retain_until": "tomorrow"}),
     ] {
-        let response = http.post(server.url("/v1/subjects")).bearer_auth(ADMIN_KEY).json(&body).send().await.expect("send");
+        let response = http
+            .post(server.url("/v1/subjects"))
+            .bearer_auth(ADMIN_KEY)
+            .json(&body)
+            .send()
+            .await
+            .expect("send");
         problem(response, 422, "invalid-request").await;
     }
-    let first: Value = http.get(server.url("/v1/subjects?limit=2")).bearer_auth(ADMIN_KEY).send().await.expect("list").json().await.expect("json");
+    let first: Value = http
+        .get(server.url("/v1/subjects?limit=2"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("list")
+        .json()
+        .await
+        .expect("json");
     assert_eq!(first["subjects"].as_array().map(Vec::len), Some(2));
     let cursor = first["next_cursor"].as_str().expect("cursor");
     let second: Value = http
@@ -273,10 +359,24 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
 
     // Idempotency-Key: the same call replays, a different one with the same key is refused.
     let body = json!({"id": "idem", "display_name": "Idem", "consent_ref": "c"});
-    let once = http.post(server.url("/v1/subjects")).bearer_auth(ADMIN_KEY).header("idempotency-key", "k-1").json(&body).send().await.expect("send");
+    let once = http
+        .post(server.url("/v1/subjects"))
+        .bearer_auth(ADMIN_KEY)
+        .header("idempotency-key", "k-1")
+        .json(&body)
+        .send()
+        .await
+        .expect("send");
     assert_eq!(once.status(), 201);
     let once = once.text().await.expect("text");
-    let twice = http.post(server.url("/v1/subjects")).bearer_auth(ADMIN_KEY).header("idempotency-key", "k-1").json(&body).send().await.expect("send");
+    let twice = http
+        .post(server.url("/v1/subjects"))
+        .bearer_auth(ADMIN_KEY)
+        .header("idempotency-key", "k-1")
+        .json(&body)
+        .send()
+        .await
+        .expect("send");
     assert_eq!(twice.status(), 201);
     assert_eq!(twice.headers()["idempotent-replayed"], "true");
     assert_eq!(twice.text().await.expect("text"), once);
@@ -294,7 +394,10 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
     let no_skeleton = http
         .post(server.url("/v1/subjects/a1/samples"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(None, vec![("07_01.amc.gz".into(), amc("07", "01"))]))
+        .multipart(walk_form(
+            None,
+            vec![("07_01.amc.gz".into(), amc("07", "01"))],
+        ))
         .send()
         .await
         .expect("send");
@@ -302,7 +405,10 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
     let good = http
         .post(server.url("/v1/subjects/a1/samples"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(Some(asf("07")), vec![("07_01.amc.gz".into(), amc("07", "01"))]))
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("07_01.amc.gz".into(), amc("07", "01"))],
+        ))
         .send()
         .await
         .expect("send");
@@ -318,12 +424,21 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .collect::<Vec<_>>()
         .join("\n");
     let bone = text.replacen("lhumerus", "lhumerrus", 1);
-    let bone_line = text.lines().position(|l| l.starts_with("lhumerus")).expect("line") + 1;
-    let cases: Vec<(Option<Vec<u8>>, Vec<u8>, &str)> = vec![
+    let bone_line = text
+        .lines()
+        .position(|l| l.starts_with("lhumerus"))
+        .expect("line")
+        + 1;
+    type Case = (Option<Vec<u8>>, Vec<u8>, &'static str);
+    let cases: Vec<Case> = vec![
         (None, truncated.into_bytes(), "invalid-upload"),
         (None, bone.into_bytes(), "invalid-upload"),
         (None, b"\x1f\x8b\x08\x00garbage".to_vec(), "invalid-upload"),
-        (Some(b":version 1.10\n:units\n  mass 1\n:nonsense".to_vec()), amc("07", "01"), "invalid-upload"),
+        (
+            Some(b":version 1.10\n:units\n  mass 1\n:nonsense".to_vec()),
+            amc("07", "01"),
+            "invalid-upload",
+        ),
         (None, short.into_bytes(), "quality-gate"),
     ];
     for (index, (skeleton, motion, kind)) in cases.into_iter().enumerate() {
@@ -345,12 +460,17 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         }
     }
     // A skeleton of another layout (a renamed bone) is refused against the stored one.
-    let renamed_asf = String::from_utf8(asf("07")).expect("utf8").replace("lhumerus", "lupperarm");
+    let renamed_asf = String::from_utf8(asf("07"))
+        .expect("utf8")
+        .replace("lhumerus", "lupperarm");
     let renamed_amc = text.replace("lhumerus", "lupperarm");
     let other_layout = http
         .post(server.url("/v1/subjects/a1/samples"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(Some(renamed_asf.clone().into_bytes()), vec![("x.amc".into(), renamed_amc.clone().into_bytes())]))
+        .multipart(walk_form(
+            Some(renamed_asf.clone().into_bytes()),
+            vec![("x.amc".into(), renamed_amc.clone().into_bytes())],
+        ))
         .send()
         .await
         .expect("send");
@@ -363,13 +483,20 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .await
         .expect("send");
     problem(unknown_part, 422, "invalid-request").await;
-    assert_eq!(sample_count(&server, &http, "a1").await, 1, "bad input changed nothing");
+    assert_eq!(
+        sample_count(&server, &http, "a1").await,
+        1,
+        "bad input changed nothing"
+    );
 
     // Identify and verify without models, and with a walk of another layout.
     let empty: Value = http
         .post(server.url("/v1/identify"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(Some(asf("07")), vec![("a.amc".into(), amc("07", "02"))]))
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("a.amc".into(), amc("07", "02"))],
+        ))
         .send()
         .await
         .expect("send")
@@ -386,28 +513,60 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .await
         .expect("send");
     problem(untrained, 409, "not-ready").await;
-    let train = http.post(server.url("/v1/subjects/a1/train")).bearer_auth(ADMIN_KEY).send().await.expect("train");
+    let train = http
+        .post(server.url("/v1/subjects/a1/train"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("train");
     assert_eq!(train.status(), 202);
-    let location = train.headers()["location"].to_str().expect("location").to_string();
+    let location = train.headers()["location"]
+        .to_str()
+        .expect("location")
+        .to_string();
     for _ in 0..300 {
-        let job: Value = http.get(server.url(&location)).bearer_auth(ADMIN_KEY).send().await.expect("job").json().await.expect("json");
+        let job: Value = http
+            .get(server.url(&location))
+            .bearer_auth(ADMIN_KEY)
+            .send()
+            .await
+            .expect("job")
+            .json()
+            .await
+            .expect("json");
         if job["state"] == "succeeded" {
             break;
         }
-        assert!(job["state"] == "queued" || job["state"] == "running", "{job}");
+        assert!(
+            job["state"] == "queued" || job["state"] == "running",
+            "{job}"
+        );
         tokio::time::sleep(std::time::Duration::from_millis(100)).await;
     }
     let mismatch = http
         .post(server.url("/v1/identify"))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(Some(renamed_asf.into_bytes()), vec![("x.amc".into(), renamed_amc.into_bytes())]))
+        .multipart(walk_form(
+            Some(renamed_asf.into_bytes()),
+            vec![("x.amc".into(), renamed_amc.into_bytes())],
+        ))
         .send()
         .await
         .expect("send");
     problem(mismatch, 422, "layout-mismatch").await;
-    let no_samples = http.post(server.url("/v1/subjects/a2/train")).bearer_auth(ADMIN_KEY).send().await.expect("train");
+    let no_samples = http
+        .post(server.url("/v1/subjects/a2/train"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("train");
     problem(no_samples, 409, "not-ready").await;
-    let unknown_job = http.get(server.url("/v1/jobs/nope")).bearer_auth(ADMIN_KEY).send().await.expect("job");
+    let unknown_job = http
+        .get(server.url("/v1/jobs/nope"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("job");
     problem(unknown_job, 404, "not-found").await;
     let generate = http
         .post(server.url("/v1/subjects/a1/generate"))
@@ -417,7 +576,14 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .await
         .expect("generate");
     problem(generate, 501, "not-implemented").await;
-    let health: Value = http.get(server.url("/health/ready")).send().await.expect("ready").json().await.expect("json");
+    let health: Value = http
+        .get(server.url("/health/ready"))
+        .send()
+        .await
+        .expect("ready")
+        .json()
+        .await
+        .expect("json");
     assert_eq!(health["registry_models"], 1);
     server.stop();
 }
@@ -432,14 +598,23 @@ async fn rate_limit_answers_429_with_retry_after() {
     let http = client();
     let mut limited = None;
     for _ in 0..10 {
-        let response = http.get(server.url("/v1/subjects")).bearer_auth(ADMIN_KEY).send().await.expect("send");
+        let response = http
+            .get(server.url("/v1/subjects"))
+            .bearer_auth(ADMIN_KEY)
+            .send()
+            .await
+            .expect("send");
         if response.status() == 429 {
             limited = Some(response);
             break;
         }
     }
     let response = limited.expect("a 429 after the burst");
-    let retry: u64 = response.headers()["retry-after"].to_str().expect("header").parse().expect("seconds");
+    let retry: u64 = response.headers()["retry-after"]
+        .to_str()
+        .expect("header")
+        .parse()
+        .expect("seconds");
     assert!((1..=2).contains(&retry), "{retry}");
     let body = problem(response, 429, "rate-limited").await;
     assert_eq!(body["retry_after_s"], retry);

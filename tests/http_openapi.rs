@@ -21,7 +21,10 @@ fn every_route_declares_problem_responses_and_security() {
     for (path, item) in paths {
         for (method, operation) in item.as_object().expect("item") {
             if path.starts_with("/v1/") {
-                assert!(operation["security"].is_array(), "{method} {path} has no security");
+                assert!(
+                    operation["security"].is_array(),
+                    "{method} {path} has no security"
+                );
             }
         }
     }

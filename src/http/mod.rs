@@ -146,6 +146,39 @@ impl Modify for Security {
 )]
 struct ApiDoc;
 
+/// Declares a `default` problem+json answer on every operation (auth, limits, validation, busy).
+fn with_problem_defaults(mut openapi: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
+    // Every operation may answer a problem document (auth, limits, validation, busy, ...).
+    let problem = utoipa::openapi::ResponseBuilder::new()
+        .description("An error, as RFC 9457 problem+json")
+        .content(
+            PROBLEM_JSON,
+            utoipa::openapi::ContentBuilder::new()
+                .schema(Some(utoipa::openapi::Ref::from_schema_name("Problem")))
+                .build(),
+        )
+        .build();
+    for item in openapi.paths.paths.values_mut() {
+        for operation in [
+            &mut item.get,
+            &mut item.post,
+            &mut item.put,
+            &mut item.delete,
+            &mut item.patch,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            operation
+                .responses
+                .responses
+                .entry("default".to_string())
+                .or_insert_with(|| problem.clone().into());
+        }
+    }
+    openapi
+}
+
 fn with_limit(router: OpenApiRouter<AppState>, bytes: usize) -> OpenApiRouter<AppState> {
     router
         .layer(DefaultBodyLimit::max(bytes))
@@ -170,7 +203,7 @@ fn routes(config: &HttpConfig) -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document the server serves at `/openapi.json`.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    routes(&HttpConfig::default()).split_for_parts().1
+    with_problem_defaults(routes(&HttpConfig::default()).split_for_parts().1)
 }
 
 /// The same document as YAML (what `openapi.yaml` holds).
@@ -185,6 +218,7 @@ async fn not_found() -> Problem {
 /// The application: every route and layer.
 pub fn app(state: AppState) -> Router {
     let (router, api) = routes(&state.config).split_for_parts();
+    let api = with_problem_defaults(api);
     let timeout = state.config.request_timeout;
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))

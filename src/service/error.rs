@@ -31,7 +31,7 @@ pub enum ServiceError {
         /// The multipart part (`asf`, `amc`).
         part: String,
         /// The positioned parse error.
-        error: ParseError,
+        error: Box<ParseError>,
     },
     /// The walk does not have the channels the model needs.
     #[error("{0}")]

@@ -1,0 +1,28 @@
+# gaitkeeper service image: build with the Rust toolchain, run on a slim Debian as a non-root user.
+#   docker build -t gaitkeeper .
+#   docker run -p 8080:8080 -v gaitkeeper-data:/data -e GAITKEEPER_ADMIN_KEY=gk_admin_<64 hex> gaitkeeper
+FROM rust:1.95-slim-bookworm AS build
+WORKDIR /src
+COPY Cargo.toml Cargo.lock ./
+COPY src ./src
+COPY migrations ./migrations
+COPY benches ./benches
+RUN cargo build --release --locked --bin gaitkeeper
+
+FROM debian:bookworm-slim
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends ca-certificates curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin gaitkeeper \
+ && mkdir -p /data && chown gaitkeeper:gaitkeeper /data
+COPY --from=build /src/target/release/gaitkeeper /usr/local/bin/gaitkeeper
+USER gaitkeeper
+ENV GAITKEEPER_BIND=0.0.0.0:8080 \
+    GAITKEEPER_DATA=/data \
+    GAITKEEPER_LOG_FORMAT=json
+VOLUME ["/data"]
+EXPOSE 8080
+HEALTHCHECK --interval=15s --timeout=3s --start-period=20s --retries=3 \
+  CMD curl -fsS http://127.0.0.1:8080/health/ready || exit 1
+ENTRYPOINT ["gaitkeeper"]
+CMD ["serve"]
