@@ -60,7 +60,7 @@ request = function()
   return wrk.format("POST", "/v1/identify", h, body)
 end
 LUA
-run() { echo "== $1"; wrk -t2 -c"$CONNS" -d"${DURATION}s" --latency -s "$2" $B | grep -E "Requests/sec|50%|90%|99%|Non-2xx|Socket"; }
+run() { echo "== $1"; wrk -t"$(( CONNS < 2 ? 1 : 2 ))" -c"$CONNS" -d"${DURATION}s" --latency -s "$2" $B | grep -E "Requests/sec|50%|90%|99%|Non-2xx|Socket"; }
 run "identify, 4 subjects, $CONNS connections" "$DATA/identify.lua"
 run "mix (identify 50%, reads 50%), 4 subjects" "$DATA/mix.lua"
 
