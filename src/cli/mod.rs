@@ -8,7 +8,9 @@ mod generate;
 mod identify;
 mod input;
 mod inspect;
+mod keys;
 mod score;
+mod serve;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +42,12 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Compare real walks, the paper's generator and ours on every generation metric.
     GenEval(gen_eval::GenEvalArgs),
+    /// Run the HTTP service.
+    Serve(serve::ServeArgs),
+    /// Manage API keys in the service's store.
+    Keys(keys::KeysArgs),
+    /// Print the OpenAPI document the service serves (`gaitkeeper openapi > openapi.yaml`).
+    Openapi(serve::OpenApiArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -54,6 +62,9 @@ pub fn run() -> ExitCode {
         Command::Eval(args) => eval::run(&args),
         Command::GenEval(args) => gen_eval::run(&args),
         Command::Generate(args) => generate::run(&args),
+        Command::Serve(args) => serve::run(&args),
+        Command::Keys(args) => keys::run(&args),
+        Command::Openapi(args) => serve::run_openapi(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
