@@ -182,22 +182,14 @@ fn load(args: &GenEvalArgs, id: &str) -> Result<Subject> {
             motion,
         })
         .collect();
+    // Exactly what `train` gives users: the model and the style it carries.
     let model = train_subject(id, &training, &TrainConfig::default())?;
-    let raw: Vec<DMatrix<f64>> = walks[..args.train]
-        .iter()
-        .map(|(_, m)| extract_features(m, &model.layout))
-        .collect::<Result<_, _>>()?;
-    let style_walks: Vec<_> = walks[..args.train]
-        .iter()
-        .zip(&raw)
-        .map(|((_, m), x)| (&skeleton, m, x))
-        .collect();
-    let style = GaitStyle::learn(
-        &model.hmm,
-        &model.normalisation,
-        &model.layout,
-        &style_walks,
-    )?;
+    let style = model.style.clone().ok_or_else(|| {
+        anyhow::anyhow!(
+            "subject {id}: the trained model has no generation style ({})",
+            model.style_error.as_deref().unwrap_or("no reason given")
+        )
+    })?;
     Ok(Subject {
         id: id.to_string(),
         skeleton,
@@ -234,7 +226,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
     let mut markdown = String::from("# Generation evaluation\n\n");
     let _ = writeln!(
         markdown,
-        "Per subject: HMM (defaults of `train`) and style learnt on the first {} walks; the reference \
+        "Per subject: model trained with `gaitkeeper::model::train_subject` (the defaults of `train`, so the HMM and the generation style are exactly what `train` + `generate` give) on the first {} walks; the reference \
          (ground, joint ranges, cycles, PCA) is built from all of the subject's real walks. Real = every \
          real walk; paper = the paper's generator, {} cycles; ours = the default generator, {} cycles, \
          seeds 0..{}. Identity = share of generated walks that the recogniser assigns to the right subject \

@@ -18,6 +18,9 @@ pub enum GenerationError {
     /// A generation option out of range.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// Generation produced a non-finite value (a degenerate model or skeleton).
+    #[error("generation produced a non-finite value in {0}")]
+    NonFinite(String),
     /// Features could not be transformed.
     #[error(transparent)]
     Features(#[from] FeatureError),

@@ -1,220 +1,214 @@
-//! Footskate cleanup after Kovar, Schreiner & Gleicher (2002): find footplants, hold each planted
-//! foot where it landed with analytic two-bone leg IK (femur swing, knee flexion), and blend the
-//! correction in and out over neighbouring frames.
+//! Footskate cleanup after Kovar, Schreiner & Gleicher (2002): find footplants, move the root by a
+//! smoothed share of the planted feet's slide, hold each planted foot where it landed with leg IK
+//! that respects the joint ranges ([`super::leg_ik`]), ramp the correction in and out over
+//! neighbouring frames (smoothstep) and smooth it in time so it adds no jerk spike.
 
 use super::body::{Leg, Legs};
 use super::error::GenerationError;
+use super::joint_range::JointRanges;
+use super::leg_ik::LegRig;
 use super::metrics::CONTACT_HEIGHT_M;
-use crate::mocap::bvh::euler_angles;
-use crate::mocap::{
-    AngleUnit, AxisOrder, Dof, Kinematics, MotionLayout, Segment, Skeleton, euler_rotation,
-};
-use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use super::root::RootWriter;
+use crate::mocap::{AngleUnit, Kinematics, MotionLayout, Skeleton};
+use nalgebra::Vector3;
 
 /// Frames over which a correction fades in before and out after a plant.
-const BLEND_FRAMES: usize = 8;
+const BLEND_FRAMES: usize = 10;
 /// Shortest plant held.
 const MIN_PLANT_FRAMES: usize = 3;
+/// Share of the planted feet's slide taken up by moving the root.
+const ROOT_SHARE: f64 = 0.5;
+/// Smoothing of the root shift (frames).
+const ROOT_SIGMA: f64 = 6.0;
+/// Smoothing of the IK angle corrections (frames).
+const CORRECTION_SIGMA: f64 = 2.5;
 
-/// Leg IK data: channels and axis frames of the femur and tibia.
-struct LegRig {
-    leg: Leg,
-    femur_channels: [usize; 3],
-    femur_order: AxisOrder,
-    femur_axis: Matrix3<f64>,
-    tibia_channel: usize,
-    tibia_axis: Matrix3<f64>,
-    knee_limits: (f64, f64),
+/// One footplant: frames `start..end` of a leg held at `anchor` (ball of the foot).
+struct Plant {
+    start: usize,
+    end: usize,
+    anchor: Vector3<f64>,
 }
 
-fn rig(skeleton: &Skeleton, layout: &MotionLayout, leg: Leg) -> Option<LegRig> {
-    let femur = &skeleton.bones[leg.femur];
-    let tibia = &skeleton.bones[leg.tibia];
-    let axes: Vec<usize> = femur
-        .dofs
+/// Footplants of `leg`: runs of at least [`MIN_PLANT_FRAMES`] frames with the foot low, anchored
+/// at the ball's position in the middle of the run.
+fn plants(positions: &[Vec<Vector3<f64>>], leg: Leg, ground_m: f64) -> Vec<Plant> {
+    let n = positions.len();
+    let low: Vec<bool> = positions
         .iter()
-        .filter_map(|d| d.rotation_axis())
+        .map(|p| p[leg.ball_joint].y.min(p[leg.toe_joint].y) - ground_m < CONTACT_HEIGHT_M)
         .collect();
-    if axes.len() != 3 {
-        return None;
+    let mut out = Vec::new();
+    let mut t = 0;
+    while t < n {
+        if !low[t] {
+            t += 1;
+            continue;
+        }
+        let start = t;
+        while t < n && low[t] {
+            t += 1;
+        }
+        if t - start >= MIN_PLANT_FRAMES {
+            out.push(Plant {
+                start,
+                end: t,
+                anchor: positions[(start + t) / 2][leg.ball_joint],
+            });
+        }
     }
-    let mut femur_channels = [0; 3];
-    for dof in [Dof::Rx, Dof::Ry, Dof::Rz] {
-        let axis = dof.rotation_axis()?;
-        femur_channels[axis] = layout.channel(Segment::Bone(leg.femur), dof)?;
-    }
-    let radians = |a: [f64; 3]| a.map(|v| skeleton.units.angle.to_radians(v));
-    let knee = tibia.dofs.iter().position(|&d| d == Dof::Rx)?;
-    let to_deg = |v: f64| match skeleton.units.angle {
-        AngleUnit::Degrees => v,
-        AngleUnit::Radians => v.to_degrees(),
-    };
-    let knee_limits = tibia
-        .limits
-        .get(knee)
-        .map_or((-180.0, 180.0), |(lo, hi)| (to_deg(*lo), to_deg(*hi)));
-    Some(LegRig {
-        leg,
-        femur_channels,
-        femur_order: AxisOrder([axes[0], axes[1], axes[2]]),
-        femur_axis: euler_rotation(femur.axis_order, radians(femur.axis)),
-        tibia_channel: layout.channel(Segment::Bone(leg.tibia), Dof::Rx)?,
-        tibia_axis: euler_rotation(tibia.axis_order, radians(tibia.axis)),
-        knee_limits,
-    })
+    out
 }
 
-/// Holds planted feet in place, in place on `frames` (canonical layout, degrees).
+/// Smoothstep weight of a frame `b` frames outside a plant (1 at the plant, 0 after the ramp).
+fn ramp(b: usize) -> f64 {
+    let x = 1.0 - b as f64 / (BLEND_FRAMES + 1) as f64;
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// Per frame of `leg`: the weight and the offset that would put its ball where it should be (the
+/// plant's anchor horizontally, not below the ground), ramped in and out around each plant.
+fn targets(
+    positions: &[Vec<Vector3<f64>>],
+    leg: Leg,
+    ground_m: f64,
+) -> Vec<Option<(f64, Vector3<f64>)>> {
+    let n = positions.len();
+    let mut target: Vec<Option<(f64, Vector3<f64>)>> = vec![None; n];
+    for plant in plants(positions, leg, ground_m) {
+        let offset_at = |f: usize| {
+            let ball = positions[f][leg.ball_joint];
+            Vector3::new(
+                plant.anchor.x - ball.x,
+                (ground_m - ball.y).max(0.0),
+                plant.anchor.z - ball.z,
+            )
+        };
+        for (f, slot) in target
+            .iter_mut()
+            .enumerate()
+            .take(plant.end)
+            .skip(plant.start)
+        {
+            *slot = Some((1.0, offset_at(f)));
+        }
+        for b in 1..=BLEND_FRAMES {
+            let w = ramp(b);
+            if plant.start >= b && target[plant.start - b].is_none() {
+                target[plant.start - b] = Some((w, offset_at(plant.start)));
+            }
+            if plant.end - 1 + b < n && target[plant.end - 1 + b].is_none() {
+                target[plant.end - 1 + b] = Some((w, offset_at(plant.end - 1)));
+            }
+        }
+    }
+    target
+}
+
+/// Gaussian smoothing of a track (edges extended), standard deviation `sigma` frames.
+fn smooth(values: &[f64], sigma: f64) -> Vec<f64> {
+    let n = values.len();
+    let radius = (3.0 * sigma).ceil() as isize;
+    let kernel: Vec<f64> = (-radius..=radius)
+        .map(|i| (-0.5 * (i as f64 / sigma).powi(2)).exp())
+        .collect();
+    let total: f64 = kernel.iter().sum();
+    (0..n as isize)
+        .map(|t| {
+            kernel
+                .iter()
+                .zip(-radius..=radius)
+                .map(|(k, i)| k * values[(t + i).clamp(0, n as isize - 1) as usize])
+                .sum::<f64>()
+                / total
+        })
+        .collect()
+}
+
+/// Shifts the root horizontally by a smoothed share of the planted feet's slide, so the legs
+/// need less IK (Kovar et al.'s root adjustment).
+fn adjust_root(
+    kinematics: &Kinematics,
+    legs: &Legs,
+    root: &RootWriter,
+    ground_m: f64,
+    frames: &mut [Vec<f64>],
+) {
+    let positions: Vec<Vec<Vector3<f64>>> = frames
+        .iter()
+        .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
+        .collect();
+    let n = frames.len();
+    let mut sum = vec![Vector3::zeros(); n];
+    let mut weight = vec![0.0; n];
+    for leg in legs.both() {
+        for (f, slot) in targets(&positions, leg, ground_m).iter().enumerate() {
+            if let Some((w, offset)) = slot {
+                sum[f] += *w * Vector3::new(offset.x, 0.0, offset.z);
+                weight[f] += *w;
+            }
+        }
+    }
+    let wanted: Vec<Vector3<f64>> = sum
+        .iter()
+        .zip(&weight)
+        .map(|(s, w)| s / w.max(1.0) * ROOT_SHARE)
+        .collect();
+    let x = smooth(&wanted.iter().map(|v| v.x).collect::<Vec<_>>(), ROOT_SIGMA);
+    let z = smooth(&wanted.iter().map(|v| v.z).collect::<Vec<_>>(), ROOT_SIGMA);
+    for (f, frame) in frames.iter_mut().enumerate() {
+        let shift = Vector3::new(x[f], 0.0, z[f]);
+        if shift.iter().all(|v| v.is_finite()) {
+            *frame = root.translated(frame, &shift);
+        }
+    }
+}
+
+/// Holds planted feet in place, in place on `frames` (canonical layout, degrees): shifts the root
+/// by part of the slide, solves two-bone leg IK on every frame near a plant, smooths the angle
+/// corrections over neighbouring frames and keeps the legs inside `ranges`.
 pub fn clean_footskate(
     skeleton: &Skeleton,
     layout: &MotionLayout,
     ground_m: f64,
+    ranges: &JointRanges,
     frames: &mut [Vec<f64>],
 ) -> Result<(), GenerationError> {
     let legs = Legs::find(skeleton)?;
     let kinematics = Kinematics::new(skeleton, layout);
-    let n = frames.len();
+    let root = RootWriter::new(skeleton, layout);
+    adjust_root(&kinematics, &legs, &root, ground_m, frames);
+    let positions: Vec<Vec<Vector3<f64>>> = frames
+        .iter()
+        .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
+        .collect();
+    let before = frames.to_vec();
+    let mut channels = Vec::new();
     for leg in legs.both() {
-        let Some(rig) = rig(skeleton, layout, leg) else {
+        let Some(rig) = LegRig::new(layout, leg, ranges) else {
             continue;
         };
-        let positions: Vec<Vec<Vector3<f64>>> = frames
-            .iter()
-            .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
-            .collect();
-        let low: Vec<bool> = positions
-            .iter()
-            .map(|p| p[leg.ball_joint].y.min(p[leg.toe_joint].y) - ground_m < CONTACT_HEIGHT_M)
-            .collect();
-        // Desired ball offset per frame (weight, offset).
-        let mut target: Vec<Option<(f64, Vector3<f64>)>> = vec![None; n];
-        let mut t = 0;
-        while t < n {
-            if !low[t] {
-                t += 1;
-                continue;
-            }
-            let start = t;
-            while t < n && low[t] {
-                t += 1;
-            }
-            let end = t; // exclusive
-            if end - start < MIN_PLANT_FRAMES {
-                continue;
-            }
-            let anchor = positions[(start + end) / 2][leg.ball_joint];
-            let offset_at = |f: usize| {
-                let ball = positions[f][leg.ball_joint];
-                Vector3::new(
-                    anchor.x - ball.x,
-                    (ground_m - ball.y).max(0.0),
-                    anchor.z - ball.z,
-                )
-            };
-            for (f, slot) in target.iter_mut().enumerate().take(end).skip(start) {
-                *slot = Some((1.0, offset_at(f)));
-            }
-            for b in 1..=BLEND_FRAMES {
-                let w =
-                    0.5 + 0.5 * (std::f64::consts::PI * b as f64 / (BLEND_FRAMES + 1) as f64).cos();
-                if start >= b && target[start - b].is_none() {
-                    target[start - b] = Some((w, offset_at(start)));
-                }
-                if end - 1 + b < n && target[end - 1 + b].is_none() {
-                    target[end - 1 + b] = Some((w, offset_at(end - 1)));
-                }
-            }
-        }
-        for (f, slot) in target.iter().enumerate() {
+        channels.extend(rig.channels);
+        for (f, slot) in targets(&positions, leg, ground_m).iter().enumerate() {
             let Some((w, offset)) = slot else { continue };
-            let goal_shift = offset * *w;
-            for _ in 0..3 {
-                let pose = kinematics.pose(&frames[f], AngleUnit::Degrees);
-                let ball_now = pose.positions[leg.ball_joint];
-                let wanted_ball = positions[f][leg.ball_joint] + goal_shift;
-                let error = wanted_ball - ball_now;
-                if error.norm() < 1e-5 {
-                    break;
-                }
-                let ankle_goal = pose.positions[leg.ankle_joint] + error;
-                solve_leg(&rig, &pose, &ankle_goal, &mut frames[f]);
-            }
+            let wanted_ball = positions[f][leg.ball_joint] + offset * *w;
+            rig.solve(&kinematics, &wanted_ball, &mut frames[f]);
+        }
+    }
+    // Smooth the corrections so no IK step shows up as a jerk spike, then respect the ranges.
+    for &c in &channels {
+        let delta: Vec<f64> = frames
+            .iter()
+            .zip(&before)
+            .map(|(a, b)| a[c] - b[c])
+            .collect();
+        for ((frame, original), d) in frames
+            .iter_mut()
+            .zip(&before)
+            .zip(smooth(&delta, CORRECTION_SIGMA))
+        {
+            frame[c] = ranges.clamp(c, original[c] + d);
         }
     }
     Ok(())
-}
-
-/// Two-bone IK: bends the knee so hip–ankle distance fits, then swings the femur onto the goal.
-fn solve_leg(rig: &LegRig, pose: &crate::mocap::Pose, goal: &Vector3<f64>, frame: &mut [f64]) {
-    let leg = rig.leg;
-    let hip = pose.positions[leg.hip_joint];
-    let knee = pose.positions[leg.knee_joint];
-    let ankle = pose.positions[leg.ankle_joint];
-    let (l1, l2) = ((knee - hip).norm(), (ankle - knee).norm());
-    let reach = (goal - hip)
-        .norm()
-        .clamp((l1 - l2).abs() + 1e-4, l1 + l2 - 1e-4);
-    // Knee: rotate the shank about the knee axis n by delta so |ankle - hip| = reach.
-    let femur_global = pose.rotations[leg.femur + 1];
-    let n = Unit::new_normalize(femur_global * rig.tibia_axis * Vector3::x());
-    let u = ankle - knee;
-    let u_par = n.into_inner() * n.dot(&u);
-    let u_perp = u - u_par;
-    let kh = knee - hip;
-    let a = kh.dot(&u_par);
-    let b = kh.dot(&u_perp);
-    let c = kh.dot(&n.cross(&u_perp));
-    let q = (reach * reach - l1 * l1 - l2 * l2) / 2.0;
-    let r = (b * b + c * c).sqrt();
-    let mut delta = 0.0;
-    if r > 1e-9 {
-        let phi = c.atan2(b);
-        let spread = ((q - a) / r).clamp(-1.0, 1.0).acos();
-        let wrap = |x: f64| {
-            (x + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-        };
-        let (d1, d2) = (wrap(phi + spread), wrap(phi - spread));
-        delta = if d1.abs() < d2.abs() { d1 } else { d2 };
-    }
-    let knee_value =
-        (frame[rig.tibia_channel] + delta.to_degrees()).clamp(rig.knee_limits.0, rig.knee_limits.1);
-    let applied = (knee_value - frame[rig.tibia_channel]).to_radians();
-    let new_ankle = knee + Rotation3::from_axis_angle(&n, applied) * u;
-    // Femur: the smallest rotation about the hip taking the new ankle direction onto the goal.
-    let from = new_ankle - hip;
-    let to = goal - hip;
-    let Some(swing) = Rotation3::rotation_between(&from, &to) else {
-        return;
-    };
-    let parent = pose.rotations[leg.hip_joint];
-    let new_global = swing.matrix() * femur_global;
-    let local = rig.femur_axis.transpose() * parent.transpose() * new_global * rig.femur_axis;
-    let first = euler_angles(rig.femur_order, &local).map(f64::to_degrees);
-    // The same rotation on the other Euler branch: outer and inner + 180°, middle 180° − middle.
-    let [inner, middle, outer] = rig.femur_order.0;
-    let mut second = first;
-    second[inner] += 180.0;
-    second[outer] += 180.0;
-    second[middle] = 180.0 - first[middle];
-    let unwrapped = |angles: [f64; 3]| -> [f64; 3] {
-        std::array::from_fn(|axis| {
-            crate::mocap::bvh::unwrap_towards(angles[axis], frame[rig.femur_channels[axis]], 360.0)
-        })
-    };
-    let (a, b) = (unwrapped(first), unwrapped(second));
-    let cost = |c: &[f64; 3]| -> f64 {
-        (0..3)
-            .map(|axis| (c[axis] - frame[rig.femur_channels[axis]]).abs())
-            .sum()
-    };
-    let best = if cost(&a) <= cost(&b) { a } else { b };
-    // A degenerate goal (on the hip, or straight behind the leg) gives no usable swing: leave the
-    // frame as it was rather than write a non-finite angle.
-    if !(knee_value.is_finite() && best.iter().all(|v| v.is_finite())) {
-        return;
-    }
-    frame[rig.tibia_channel] = knee_value;
-    for axis in 0..3 {
-        frame[rig.femur_channels[axis]] = best[axis];
-    }
 }

@@ -161,7 +161,8 @@ impl Iterator for GeneratedWalk {
 
 impl ExactSizeIterator for GeneratedWalk {}
 
-/// Generates a walk.
+/// Generates a walk. Fails with [`GenerationError::NonFinite`] rather than return a non-finite
+/// value.
 pub fn generate(
     input: GenerationInput<'_>,
     options: &GenerateOptions,
@@ -177,8 +178,20 @@ pub fn generate(
             "the HMM, normalisation, layout and style have different widths".into(),
         ));
     }
-    match options.method {
-        Method::Paper => paper::generate(input, options),
-        Method::Default => semi_markov::generate(input, options),
+    let walk = match options.method {
+        Method::Paper => paper::generate(input, options)?,
+        Method::Default => semi_markov::generate(input, options)?,
+    };
+    // Never hand out a non-finite value: a broken model or skeleton is an error, not a NaN clip.
+    if let Some(frame) = walk
+        .frames
+        .as_slice()
+        .iter()
+        .position(|f| f.iter().any(|v| !v.is_finite()))
+    {
+        return Err(GenerationError::NonFinite(format!(
+            "frame {frame} of the generated walk"
+        )));
     }
+    Ok(walk)
 }

@@ -6,7 +6,7 @@
 //!    (periodic over the whole clip, so the last frame leads into the first).
 //! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
 //!    random mixture of the training cycles' deviations) blended smoothly into the next cycle's
-//!    (the last cycle blends into the first), then kept inside the subject's real range.
+//!    (the last cycle blends into the first), then softly clamped into the subject's range ([`super::joint_range`]).
 //! 3. The root's height and tilt come from the cycle; its heading-frame velocity and turn rate
 //!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
 //! 4. Footplants are found and held in place by two-bone leg IK ([`super::footskate`]).
@@ -14,6 +14,7 @@
 use super::error::GenerationError;
 use super::footskate::clean_footskate;
 use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
+use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
@@ -90,6 +91,7 @@ pub fn generate(
     let layout = MotionLayout::for_skeleton(input.skeleton);
     let indices = feature_indices(input.skeleton, &layout, input.layout)?;
     let root_writer = RootWriter::new(input.skeleton, &layout);
+    let ranges = JointRanges::new(input.skeleton, &layout, &indices, style);
     let mean_turn = style.cycle.mean(d + 6);
     let mut position = Vector3::new(0.0, 0.0, 0.0);
     let mut psi = 0.0f64;
@@ -108,9 +110,8 @@ pub fn generate(
         let next = deviation((cycle + 1) % n_cycles, p);
         let mut frame = vec![0.0; layout.width()];
         for (c, &index) in indices.iter().enumerate() {
-            let (lo, hi) = style.angle_range[c];
             let value = values[c] + (1.0 - s) * here[c] + s * next[c];
-            frame[index] = value.clamp(lo.min(hi), hi.max(lo));
+            frame[index] = ranges.clamp(index, value + ranges.offset(index));
         }
         // 3. Root.
         let tilt = Vector3::new(values[d + 1], values[d + 2], values[d + 3]);
@@ -145,7 +146,13 @@ pub fn generate(
         for f in &frames[..margin] {
             extended.push(root_writer.translated(f, &shift));
         }
-        clean_footskate(input.skeleton, &layout, style.ground_m, &mut extended)?;
+        clean_footskate(
+            input.skeleton,
+            &layout,
+            style.ground_m,
+            &ranges,
+            &mut extended,
+        )?;
         for (frame, cleaned) in frames.iter_mut().zip(&extended[margin..]) {
             frame.clone_from(cleaned);
         }

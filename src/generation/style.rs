@@ -60,6 +60,10 @@ pub struct GaitStyle {
     pub cycle_deviations: Vec<FourierSeries>,
     /// 0.5th and 99.5th percentile of each joint angle in the training walks (feature order).
     pub angle_range: Vec<(f64, f64)>,
+    /// Share of training samples of each joint angle (feature order) below its ASF lower limit and
+    /// above its upper limit (0 without a limit). Empty in models from before it was learnt.
+    #[serde(default)]
+    pub limit_shares: Vec<(f64, f64)>,
     /// Ground height under the training walks: 5th percentile of toe-tip height (m).
     pub ground_m: f64,
     /// The paper's root re-insertion data.
@@ -247,6 +251,7 @@ impl GaitStyle {
                 (quantile(&values, 0.005), quantile(&values, 0.995))
             })
             .collect();
+        let limit_shares = limit_shares(first_skeleton, layout, walks)?;
         let paper_root = paper_root(
             first_skeleton,
             first_motion,
@@ -258,6 +263,7 @@ impl GaitStyle {
             cycle,
             cycle_deviations,
             angle_range,
+            limit_shares,
             ground_m: quantile(&toes, 0.05),
             paper_root,
             frame_rate_hz: first_motion.frame_rate_hz,
@@ -279,6 +285,36 @@ impl GaitStyle {
         let forward = self.cycle.mean(d + 5);
         Vector3::new(lateral, 0.0, forward).norm()
     }
+}
+
+/// Per feature channel, the share of training samples below and above its ASF limits.
+fn limit_shares(
+    skeleton: &Skeleton,
+    layout: &FeatureLayout,
+    walks: &[StyleWalk<'_>],
+) -> Result<Vec<(f64, f64)>, GenerationError> {
+    let canonical = crate::mocap::MotionLayout::for_skeleton(skeleton);
+    let indices = super::paper::feature_indices(skeleton, &canonical, layout)?;
+    let limits = super::metrics::asf_limits(skeleton, &canonical);
+    Ok(indices
+        .iter()
+        .enumerate()
+        .map(|(c, index)| {
+            let Some(&(_, lo, hi)) = limits.iter().find(|l| l.0 == *index) else {
+                return (0.0, 0.0);
+            };
+            let (mut below, mut above, mut total) = (0usize, 0usize, 0usize);
+            for (_, _, raw) in walks {
+                for &v in raw.column(c).iter() {
+                    total += 1;
+                    below += usize::from(v < lo);
+                    above += usize::from(v > hi);
+                }
+            }
+            let share = |k: usize| k as f64 / total.max(1) as f64;
+            (share(below), share(above))
+        })
+        .collect())
 }
 
 /// `(state, first frame, length)` of each run of equal states.
