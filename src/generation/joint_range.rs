@@ -33,7 +33,7 @@ const CYCLE_SAMPLES: usize = 100;
 const KNEE_MAX_DEG: f64 = 4.0;
 
 /// `x` brought into `[lo, hi]`: unchanged inside `[lo + knee, hi − knee]`, then a `tanh` knee that
-/// approaches the end without reaching it. Value, slope and curvature are continuous.
+/// approaches the end (reaching it only in rounding). Value, slope and curvature are continuous.
 pub fn soft_clamp(x: f64, lo: f64, hi: f64, knee: f64) -> f64 {
     let half = (hi - lo) / 2.0;
     if !(half > 1e-9 && knee > 1e-9) {
@@ -108,9 +108,9 @@ impl JointRanges {
                     let mut values: Vec<f64> = cycle.iter().map(|v| v[c]).collect();
                     values.sort_by(f64::total_cmp);
                     let at = |q: f64| quantile_sorted(&values, q);
-                    let offset = if above >= LIMIT_RESPECTED_SHARE && above < 1.0 {
+                    let offset = if (LIMIT_RESPECTED_SHARE..1.0).contains(&above) {
                         -(at(1.0 - TARGET_SHARE * above) - b).clamp(0.0, MAX_OFFSET_DEG)
-                    } else if below >= LIMIT_RESPECTED_SHARE && below < 1.0 {
+                    } else if (LIMIT_RESPECTED_SHARE..1.0).contains(&below) {
                         (a - at(TARGET_SHARE * below)).clamp(0.0, MAX_OFFSET_DEG)
                     } else {
                         0.0
@@ -179,8 +179,8 @@ mod tests {
         assert_eq!(soft_clamp(5.0, 0.0, 10.0, 2.0), 5.0);
         assert_eq!(soft_clamp(8.0, 0.0, 10.0, 2.0), 8.0);
         let far = soft_clamp(100.0, 0.0, 10.0, 2.0);
-        assert!(far < 10.0 && far > 9.99, "{far}");
-        assert!(soft_clamp(-100.0, 0.0, 10.0, 2.0) > 0.0);
+        assert!(far <= 10.0 && far > 9.99, "{far}");
+        assert!(soft_clamp(-100.0, 0.0, 10.0, 2.0) >= 0.0);
         // Monotone, and the slope is continuous at the knee.
         let f = |x: f64| soft_clamp(x, 0.0, 10.0, 2.0);
         let h = 1e-5;
