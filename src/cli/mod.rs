@@ -1,7 +1,10 @@
 //! Command-line parsing and dispatch; each subcommand lives in its own file.
 
+mod convert;
 mod eval;
 mod features_csv;
+mod gen_eval;
+mod generate;
 mod identify;
 mod input;
 mod inspect;
@@ -25,6 +28,8 @@ struct Cli {
 enum Command {
     /// Summarise an AMC motion read against its ASF skeleton.
     Inspect(inspect::InspectArgs),
+    /// Convert an AMC motion to BVH, joint-position JSON/NDJSON, or AMC.
+    Convert(convert::ConvertArgs),
     /// Train one subject's gait model from walks (or a plain feature matrix).
     Train(train::TrainArgs),
     /// Log-likelihood of a walk under one or more models.
@@ -39,6 +44,10 @@ enum Command {
     Keys(keys::KeysArgs),
     /// Print the OpenAPI document the service serves (`gaitkeeper openapi > openapi.yaml`).
     Openapi(serve::OpenApiArgs),
+    /// Generate a new walk in a subject's style (AMC, BVH or joint positions).
+    Generate(generate::GenerateArgs),
+    /// Compare real walks, the paper's generator and ours on every generation metric.
+    GenEval(gen_eval::GenEvalArgs),
 }
 
 /// Parses the command line, runs the command, and maps failure to exit code 1.
@@ -46,6 +55,7 @@ pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Convert(args) => convert::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Score(args) => score::run(&args),
         Command::Identify(args) => identify::run(&args),
@@ -53,6 +63,8 @@ pub fn run() -> ExitCode {
         Command::Serve(args) => serve::run(&args),
         Command::Keys(args) => keys::run(&args),
         Command::Openapi(args) => serve::run_openapi(&args),
+        Command::GenEval(args) => gen_eval::run(&args),
+        Command::Generate(args) => generate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

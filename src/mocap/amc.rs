@@ -1,7 +1,10 @@
 //! AMC reader: text to a [`Motion`] checked against its [`Skeleton`].
 
 use super::error::{ParseError, ParseErrorKind};
-use super::lines::{LineReader, parse_number, truncate_for_message};
+use super::lines::{
+    ByteTokens, COMMENT_LINE_OVERHEAD, Line, LineReader, as_text, parse_number_bytes,
+    truncate_for_message,
+};
 use super::motion::{Motion, MotionLayout, ReadWarning};
 use super::options::ReadOptions;
 use super::skeleton::{AngleUnit, Skeleton};
@@ -33,11 +36,12 @@ struct AmcParser<'a> {
     skeleton: &'a Skeleton,
     options: &'a ReadOptions,
     layout: MotionLayout,
-    by_name: HashMap<&'a str, usize>,
+    by_name: HashMap<&'a [u8], usize>,
     seen_in_frame: Vec<bool>,
     first_order: Vec<usize>,
     values: Vec<f64>,
     comments: Vec<String>,
+    comment_bytes: usize,
     fully_specified: bool,
     angle_unit: Option<AngleUnit>,
     first_frame: Option<u64>,
@@ -55,7 +59,7 @@ impl<'a> AmcParser<'a> {
             .segments
             .iter()
             .enumerate()
-            .map(|(index, segment)| (skeleton.segment_name(segment.segment), index))
+            .map(|(index, segment)| (skeleton.segment_name(segment.segment).as_bytes(), index))
             .collect();
         let segments = layout.segments.len();
         AmcParser {
@@ -67,6 +71,7 @@ impl<'a> AmcParser<'a> {
             first_order: Vec::with_capacity(segments),
             values: Vec::new(),
             comments: Vec::new(),
+            comment_bytes: 0,
             fully_specified: false,
             angle_unit: None,
             first_frame: None,
@@ -78,30 +83,59 @@ impl<'a> AmcParser<'a> {
     }
 
     fn run<R: BufRead>(mut self, mut lines: LineReader<R>) -> Result<Motion, ParseError> {
-        while let Some((number, line)) = lines.next_text_line()? {
-            if let Some(error) = self.short_line.take() {
-                return Err(error);
+        while let Some(Line {
+            number,
+            bytes: line,
+            ascii,
+        }) = lines.next_line()?
+        {
+            // Bone lines are read as bytes; a line with non-ASCII bytes must still be UTF-8.
+            if !ascii && let Err(error) = std::str::from_utf8(line) {
+                return Err(ParseError::at_line(number, ParseErrorKind::InvalidUtf8)
+                    .with_column(error.valid_up_to() + 1));
             }
             let trimmed = line.trim_ascii_start();
             if trimmed.is_empty() {
                 continue;
             }
-            if let Some(comment) = trimmed.strip_prefix('#') {
+            // A broken bone line is forgiven only when it is the last line of the input.
+            if let Some(error) = self.short_line.take() {
+                return Err(error);
+            }
+            if let Some(comment) = trimmed.strip_prefix(b"#") {
                 if self.first_frame.is_none() {
-                    self.comments.push(comment.trim_end().to_string());
+                    let comment = as_text(comment).trim_end();
+                    self.comment_bytes += comment.len() + COMMENT_LINE_OVERHEAD;
+                    if self.comment_bytes > self.options.max_comment_bytes {
+                        return Err(ParseError::at_line(
+                            number,
+                            ParseErrorKind::CommentsTooLarge {
+                                limit: self.options.max_comment_bytes,
+                            },
+                        ));
+                    }
+                    self.comments.push(comment.to_string());
                 }
                 continue;
             }
             let column = line.len() - trimmed.len() + 1;
-            if trimmed.starts_with(':') {
-                self.header(trimmed.trim_end(), number, column)?;
+            if trimmed.starts_with(b":") {
+                self.header(as_text(trimmed.trim_ascii_end()), number, column)?;
                 continue;
             }
-            if trimmed.as_bytes()[0].is_ascii_digit() {
-                self.frame_line(trimmed.trim_end(), number, column)?;
+            if trimmed[0].is_ascii_digit() && !self.starts_with_bone_name(trimmed) {
+                self.frame_line(as_text(trimmed.trim_ascii_end()), number, column)?;
                 continue;
             }
-            self.bone_line(line, number)?;
+            if let Err(error) = self.bone_line(line, number) {
+                if !(self.options.drop_incomplete_last_frame
+                    && self.frames_done > 0
+                    && may_be_truncation(&error.kind))
+                {
+                    return Err(error);
+                }
+                self.short_line = Some(error);
+            }
         }
         self.finish(lines.line_number())
     }
@@ -151,7 +185,12 @@ impl<'a> AmcParser<'a> {
         })?;
         if let Some(open) = self.frame.take() {
             self.close_frame(&open)?;
-            let expected = open.number + 1;
+            let Some(expected) = open.number.checked_add(1) else {
+                return Err(error(ParseErrorKind::Unexpected {
+                    expected: "the end of input after the largest frame number".into(),
+                    found: truncate_for_message(text),
+                }));
+            };
             if number != expected {
                 return Err(error(ParseErrorKind::FrameNotContiguous {
                     previous: open.number,
@@ -178,25 +217,24 @@ impl<'a> AmcParser<'a> {
         Ok(())
     }
 
-    fn bone_line(&mut self, line: &str, number: usize) -> Result<(), ParseError> {
-        let base = line.as_ptr() as usize;
-        let column_of = |token: &str| token.as_ptr() as usize - base + 1;
-        let mut tokens = line.split_ascii_whitespace();
-        let name = tokens.next().unwrap_or_default();
-        let at =
-            |kind, token: &str| ParseError::at_line(number, kind).with_column(column_of(token));
+    /// Reads `name value...` into the open frame; `line` is checked UTF-8 with a token.
+    fn bone_line(&mut self, line: &[u8], number: usize) -> Result<(), ParseError> {
+        let mut tokens = ByteTokens::new(line);
+        let (name_at, name_bytes) = tokens.next().unwrap_or((0, b""));
+        let at = |kind, offset: usize| ParseError::at_line(number, kind).with_column(offset + 1);
         let Some(open) = self.frame.as_ref() else {
             return Err(at(
                 ParseErrorKind::Unexpected {
                     expected: "a frame number before the first bone line".into(),
-                    found: truncate_for_message(name),
+                    found: truncate_for_message(as_text(name_bytes)),
                 },
-                name,
+                name_at,
             ));
         };
         let frame_number = open.number;
         let position = open.filled;
-        let segment = self.find_segment(name, position).ok_or_else(|| {
+        let segment = self.find_segment(name_bytes, position).ok_or_else(|| {
+            let name = as_text(name_bytes);
             let kind = match self.skeleton.bone_index(name) {
                 Some(_) => ParseErrorKind::BoneWithoutDofs {
                     bone: name.to_string(),
@@ -206,43 +244,36 @@ impl<'a> AmcParser<'a> {
                     name: truncate_for_message(name),
                 },
             };
-            at(kind, name)
+            at(kind, name_at)
         })?;
+        let channels = &self.layout.segments[segment];
+        let name = channels.name.as_str();
         if std::mem::replace(&mut self.seen_in_frame[segment], true) {
             return Err(at(
                 ParseErrorKind::BoneRepeated {
                     bone: name.to_string(),
                     frame: frame_number,
                 },
-                name,
+                name_at,
             ));
         }
-        let channels = &self.layout.segments[segment];
         let expected = channels.dofs.len();
         let row_start = self.values.len() - self.layout.width() + channels.offset;
         let mut found = 0;
-        for token in tokens {
-            if found == expected {
-                return Err(at(
-                    wrong_count(name, expected, found + 1 + line_rest(line, token)),
-                    token,
-                ));
-            }
-            let value = parse_number(token, || {
+        let row = &mut self.values[row_start..row_start + expected];
+        while let Some((offset, token)) = tokens.next() {
+            let Some(slot) = row.get_mut(found) else {
+                let found = found + 1 + tokens.count();
+                return Err(at(wrong_count(name, expected, found), offset));
+            };
+            *slot = parse_number_bytes(token, || {
                 format!("`{}` {}", name, channels.dofs[found].as_str())
             })
-            .map_err(|kind| at(kind, token))?;
-            self.values[row_start + found] = value;
+            .map_err(|kind| at(kind, offset))?;
             found += 1;
         }
         if found != expected {
-            let error = ParseError::at_line(number, wrong_count(name, expected, found))
-                .with_column(column_of(name));
-            if self.options.drop_incomplete_last_frame {
-                self.short_line = Some(error);
-            } else {
-                return Err(error);
-            }
+            return Err(at(wrong_count(name, expected, found), name_at));
         }
         if self.frames_done == 0 {
             self.first_order.push(segment);
@@ -253,10 +284,16 @@ impl<'a> AmcParser<'a> {
         Ok(())
     }
 
+    /// Whether a line that starts with a digit is a bone line (a bone may be called `1st`).
+    fn starts_with_bone_name(&self, trimmed: &[u8]) -> bool {
+        let name = ByteTokens::new(trimmed).next().map_or(&b""[..], |(_, t)| t);
+        self.by_name.contains_key(name)
+    }
+
     /// Looks the bone up, trying first the one that stood at this place in the first frame.
-    fn find_segment(&self, name: &str, position: usize) -> Option<usize> {
+    fn find_segment(&self, name: &[u8], position: usize) -> Option<usize> {
         if let Some(&guess) = self.first_order.get(position)
-            && self.layout.segments[guess].name == name
+            && self.layout.segments[guess].name.as_bytes() == name
         {
             return Some(guess);
         }
@@ -277,16 +314,27 @@ impl<'a> AmcParser<'a> {
         ))
     }
 
+    /// The bones the open frame lacks, at most five by name so that the message stays short.
     fn missing_bones(&self) -> String {
-        let names: Vec<String> = self
+        const SHOWN: usize = 5;
+        let mut missing = self
             .layout
             .segments
             .iter()
             .zip(&self.seen_in_frame)
             .filter(|(_, seen)| !**seen)
-            .map(|(segment, _)| format!("`{}`", segment.name))
+            .map(|(segment, _)| truncate_for_message(&segment.name));
+        let names: Vec<String> = missing
+            .by_ref()
+            .take(SHOWN)
+            .map(|n| format!("`{n}`"))
             .collect();
-        names.join(", ")
+        let more = missing.count();
+        let mut text = names.join(", ");
+        if more > 0 {
+            text.push_str(&format!(" and {more} more"));
+        }
+        text
     }
 
     fn finish(mut self, last_line: usize) -> Result<Motion, ParseError> {
@@ -298,23 +346,24 @@ impl<'a> AmcParser<'a> {
             } else if self.options.drop_incomplete_last_frame {
                 let width = self.layout.width();
                 self.values.truncate(self.values.len() - width);
-                let what = short_line.map_or_else(
-                    || format!("missing {}", self.missing_bones()),
-                    |error| error.kind.to_string(),
-                );
+                // The warning names the line a strict read would have failed on.
+                let (line, what) = match short_line {
+                    Some(error) => (error.line, error.kind.to_string()),
+                    None => (open.line, format!("missing {}", self.missing_bones())),
+                };
                 self.warnings.push(ReadWarning {
-                    line: open.line,
-                    message: format!("dropped incomplete last frame {} ({what})", open.number),
+                    line,
+                    message: format!(
+                        "dropped incomplete last frame {} begun on line {}: {what}",
+                        open.number, open.line
+                    ),
                 });
             } else {
                 self.close_frame(&open)?;
             }
         }
         if self.frames_done == 0 {
-            return Err(ParseError::at_line(
-                last_line.max(1),
-                ParseErrorKind::NoFrames,
-            ));
+            return Err(ParseError::at_line(last_line, ParseErrorKind::NoFrames));
         }
         let angle_unit = self.angle_unit.unwrap_or(self.skeleton.units.angle);
         let mut layout = self.layout;
@@ -327,11 +376,23 @@ impl<'a> AmcParser<'a> {
             self.first_frame.unwrap_or(1),
             self.values,
         )
-        .ok_or_else(|| ParseError::at_line(last_line.max(1), ParseErrorKind::NoFrames))?;
+        .ok_or_else(|| ParseError::at_line(last_line, ParseErrorKind::NoFrames))?;
         motion.comments = self.comments;
         motion.fully_specified = self.fully_specified;
         motion.warnings = self.warnings;
         Ok(motion)
+    }
+}
+
+/// Whether a bone-line error could come from the input stopping in the middle of that line:
+/// too few values, a number cut short (`-`, `1e`) or a bone name cut short.
+fn may_be_truncation(kind: &ParseErrorKind) -> bool {
+    match kind {
+        ParseErrorKind::WrongCount {
+            expected, found, ..
+        } => found < expected,
+        ParseErrorKind::ExpectedNumber { .. } | ParseErrorKind::UnknownBone { .. } => true,
+        _ => false,
     }
 }
 
@@ -341,10 +402,4 @@ fn wrong_count(bone: &str, expected: usize, found: usize) -> ParseErrorKind {
         expected,
         found,
     }
-}
-
-/// How many tokens follow `token` on `line`.
-fn line_rest(line: &str, token: &str) -> usize {
-    let start = token.as_ptr() as usize - line.as_ptr() as usize + token.len();
-    line[start..].split_ascii_whitespace().count()
 }

@@ -5,8 +5,9 @@ use super::error::ModelError;
 use super::subject_model::{
     Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary, median,
 };
-use crate::features::{FeatureLayout, Normalisation, extract_features};
-use crate::hmm::fit;
+use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::generation::{GaitStyle, StyleWalk};
+use crate::hmm::{CovarianceKind, fit};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
 
@@ -74,12 +75,49 @@ pub fn train_from_features(
             walk: names.first().cloned().unwrap_or_default(),
             source,
         })?;
-    let (hmm, fit_report) = fit(&normalised, &config.fit_options())?;
+    let projection = match config.pca_components {
+        Some(k) => {
+            let refs: Vec<&DMatrix<f64>> = normalised.iter().collect();
+            Some(
+                Projection::fit(&refs, k).map_err(|source| ModelError::Features {
+                    walk: names.first().cloned().unwrap_or_default(),
+                    source,
+                })?,
+            )
+        }
+        None => None,
+    };
+    let reduced: Vec<DMatrix<f64>> = match &projection {
+        Some(p) => normalised.iter().map(|z| p.project(z)).collect(),
+        None => normalised,
+    };
+    let weights = if config.joint_weighting {
+        if matches!(
+            config.covariance,
+            CovarianceKind::Full | CovarianceKind::Ppca { .. }
+        ) {
+            return Err(ModelError::Invalid(
+                "joint weighting needs diagonal or spherical covariance".into(),
+            ));
+        }
+        if projection.is_some() {
+            return Err(ModelError::Invalid(
+                "joint weighting applies to joint angles, not to PCA components".into(),
+            ));
+        }
+        let scale = &normalisation.scale;
+        Some(scale / (scale.sum() / scale.len() as f64))
+    } else {
+        None
+    };
+    let (hmm, fit_report) = fit(&reduced, &config.fit_options())?;
     let mut model = SubjectModel {
         format_version: MODEL_FORMAT_VERSION,
         subject: subject.to_string(),
         layout,
         normalisation,
+        projection,
+        weights,
         hmm,
         config: config.clone(),
         fit_report,
@@ -91,6 +129,8 @@ pub fn train_from_features(
             walks: names,
             frames: raw.iter().map(DMatrix::nrows).collect(),
         },
+        style: None,
+        style_error: Some("trained on plain feature matrices".into()),
     };
     let medians = raw
         .iter()
@@ -111,5 +151,26 @@ pub fn train_subject(
 ) -> Result<SubjectModel, ModelError> {
     let (layout, raw) = training_features(walks)?;
     let names = walks.iter().map(|w| w.name.to_string()).collect();
-    train_from_features(subject, layout, names, &raw, config)
+    let mut model = train_from_features(subject, layout, names, &raw, config)?;
+    let learnt = if model.projection.is_some() {
+        Err("generation needs joint-angle features, not PCA components".to_string())
+    } else {
+        let style_walks: Vec<StyleWalk<'_>> = walks
+            .iter()
+            .zip(&raw)
+            .map(|(walk, x)| (walk.skeleton, walk.motion, x))
+            .collect();
+        GaitStyle::learn(
+            &model.hmm,
+            &model.normalisation,
+            &model.layout,
+            &style_walks,
+        )
+        .map_err(|e| e.to_string())
+    };
+    (model.style, model.style_error) = match learnt {
+        Ok(style) => (Some(style), None),
+        Err(reason) => (None, Some(reason)),
+    };
+    Ok(model)
 }
