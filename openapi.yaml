@@ -285,6 +285,37 @@ paths:
       security:
       - bearer:
         - admin
+  /v1/positions:
+    post:
+      tags:
+      - samples
+      operationId: positions
+      requestBody:
+        description: 'One walk: `asf` and one `amc` (plain or gzip)'
+        content:
+          multipart/form-data:
+            schema:
+              $ref: '#/components/schemas/WalkForm'
+        required: true
+      responses:
+        '200':
+          description: 'Forward kinematics of the walk as NDJSON: a header line `{"fps","units":"m","up":"y","joints","parents","frame_count"}`, then one `[[x, y, z] per joint]` line per frame. Nothing is stored; any valid key may ask.'
+          content:
+            application/x-ndjson: {}
+        '413':
+          description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Unreadable walk (with line/column)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer: []
   /v1/subjects:
     get:
       tags:

@@ -6,11 +6,13 @@
 
 mod auth;
 mod bundles;
+mod console;
 mod error;
 mod generate;
 mod keys;
 mod middleware;
 mod ops;
+mod positions;
 mod recognition;
 mod subjects;
 mod training;
@@ -165,6 +167,7 @@ fn routes(config: &HttpConfig) -> OpenApiRouter<AppState> {
         .merge(with_limit(generate::router(), json))
         .merge(with_limit(bundles::router(), config.max_bundle_bytes))
         .merge(with_limit(keys::router(), json))
+        .merge(with_limit(positions::router(), config.max_upload_bytes))
         .merge(ops::router())
 }
 
@@ -188,6 +191,7 @@ pub fn app(state: AppState) -> Router {
     let timeout = state.config.request_timeout;
     router
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
+        .merge(console::router())
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),

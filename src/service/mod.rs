@@ -9,6 +9,7 @@ mod error;
 mod idempotency;
 mod keys;
 mod limits;
+mod positions;
 mod recognition;
 mod registry;
 mod subjects;
