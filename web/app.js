@@ -247,6 +247,8 @@ async function identify() {
   const decision = $('decision');
   decision.textContent = '';
   decision.className = 'decision';
+  $('chart').replaceChildren();
+  $('candidates').replaceChildren();
   const r = await call('/v1/identify?top_k=10', { method: 'POST', form });
   const reason = { below_threshold: 'no subject scored above the threshold', quality: 'the walk failed the quality gate', empty_gallery: 'no subject has a model yet' };
   if (r.decision === 'match') {

@@ -30,8 +30,8 @@ pub enum ServiceError {
     Upload {
         /// The multipart part (`asf`, `amc`).
         part: String,
-        /// The positioned parse error.
-        error: ParseError,
+        /// The positioned parse error (boxed: it is large and errors travel in `Result`s).
+        error: Box<ParseError>,
     },
     /// The walk does not have the channels the model needs.
     #[error("{0}")]

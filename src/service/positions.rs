@@ -21,16 +21,18 @@ impl Service {
                 let skeleton = walks::read_skeleton(&asf, &limits)?;
                 let reader = maybe_decompress(&*amc).map_err(|e| ServiceError::Upload {
                     part: "amc".into(),
-                    error: crate::mocap::ParseError::at_line(
-                        0,
-                        crate::mocap::ParseErrorKind::Io(e.to_string()),
-                    )
-                    .in_source("amc"),
+                    error: Box::new(
+                        crate::mocap::ParseError::at_line(
+                            0,
+                            crate::mocap::ParseErrorKind::Io(e.to_string()),
+                        )
+                        .in_source("amc"),
+                    ),
                 })?;
                 let mut motion = parse_amc(reader, &skeleton, &limits.read).map_err(|e| {
                     ServiceError::Upload {
                         part: "amc".into(),
-                        error: e.in_source("amc"),
+                        error: Box::new(e.in_source("amc")),
                     }
                 })?;
                 motion.frame_rate_hz = limits.frame_rate_hz;

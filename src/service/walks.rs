@@ -59,7 +59,7 @@ pub struct Walk {
 fn upload_error(part: &str, error: crate::mocap::ParseError) -> ServiceError {
     ServiceError::Upload {
         part: part.to_string(),
-        error: error.in_source(part),
+        error: Box::new(error.in_source(part)),
     }
 }
 

@@ -173,6 +173,12 @@ try {
     await page.keyboard.press('0');
   });
 
+  await page.locator('#view-real').focus();
+  await page.keyboard.press('Space');
+  await page.waitForTimeout(500);
+  await page.keyboard.press('Space');
+  await shot('identified.png');
+
   let generated = false;
   await step('generate a walk for 07 and play it (streamed NDJSON)', async () => {
     await page.selectOption('#gen-subject', '07');
@@ -204,12 +210,9 @@ try {
   });
   if (!generated) results[results.length - 1].name += ' — SKIPPED: server answered 501';
 
-  await page.locator('#view-real').focus();
-  await page.keyboard.press('Space');
-  await page.waitForTimeout(500);
-  await page.keyboard.press('Space');
-  await shot('console.png');
-  if (process.env.GK_DOC_SHOT) copyFileSync(join(artifacts, 'console.png'), process.env.GK_DOC_SHOT);
+  if (generated) await shot('generated.png');
+  const docShot = generated ? 'generated.png' : 'identified.png';
+  if (process.env.GK_DOC_SHOT) copyFileSync(join(artifacts, docShot), process.env.GK_DOC_SHOT);
 
   await step('a bad AMC file shows the problem with its line', async () => {
     const bad = join(artifacts, 'broken.amc');

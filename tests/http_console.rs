@@ -1,0 +1,141 @@
+//! The web console over real HTTP: the page and assets with their headers, and
+//! `POST /v1/positions`, the joint positions the console's player draws.
+
+#[path = "http_support.rs"]
+mod support;
+
+use serde_json::Value;
+use support::*;
+
+fn header(response: &reqwest::Response, name: &str) -> String {
+    response
+        .headers()
+        .get(name)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default()
+        .to_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn page_and_assets_are_embedded_with_a_strict_policy() {
+    let dir = temp_dir("console");
+    let server = Server::start(Options::new(dir.join("db.sqlite")));
+    let http = client();
+
+    let page = http.get(server.url("/")).send().await.expect("page");
+    assert_eq!(page.status(), 200);
+    assert_eq!(header(&page, "content-type"), "text/html; charset=utf-8");
+    let csp = header(&page, "content-security-policy");
+    assert!(csp.starts_with("default-src 'self'"), "{csp}");
+    assert!(csp.contains("frame-ancestors 'none'"), "{csp}");
+    assert_eq!(header(&page, "x-content-type-options"), "nosniff");
+    assert_eq!(header(&page, "cache-control"), "no-cache");
+    assert!(page.text().await.expect("html").contains("/console/app.js"));
+
+    for (file, kind) in [
+        ("app.js", "text/javascript; charset=utf-8"),
+        ("player.js", "text/javascript; charset=utf-8"),
+        ("console.css", "text/css; charset=utf-8"),
+        ("icon.svg", "image/svg+xml"),
+    ] {
+        let asset = http
+            .get(server.url(&format!("/console/{file}")))
+            .send()
+            .await
+            .expect("asset");
+        assert_eq!(asset.status(), 200, "{file}");
+        assert_eq!(header(&asset, "content-type"), kind);
+        let etag = header(&asset, "etag");
+        let again = http
+            .get(server.url(&format!("/console/{file}")))
+            .header("if-none-match", &etag)
+            .send()
+            .await
+            .expect("revalidate");
+        assert_eq!(again.status(), 304, "{file}");
+    }
+    problem(
+        http.get(server.url("/console/nothing.js"))
+            .send()
+            .await
+            .expect("missing"),
+        404,
+        "not-found",
+    )
+    .await;
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn positions_of_an_upload_as_ndjson() {
+    let dir = temp_dir("positions");
+    let server = Server::start(Options::new(dir.join("db.sqlite")));
+    let http = client();
+
+    let unauthenticated = http
+        .post(server.url("/v1/positions"))
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("07_01.amc.gz".into(), amc("07", "01"))],
+        ))
+        .send()
+        .await
+        .expect("send");
+    problem(unauthenticated, 401, "unauthenticated").await;
+
+    let response = http
+        .post(server.url("/v1/positions"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("07_01.amc.gz".into(), amc("07", "01"))],
+        ))
+        .send()
+        .await
+        .expect("send");
+    assert_eq!(response.status(), 200);
+    assert_eq!(header(&response, "content-type"), "application/x-ndjson");
+    let text = response.text().await.expect("body");
+    let mut lines = text.lines();
+    let head: Value = serde_json::from_str(lines.next().expect("header")).expect("json");
+    assert_eq!(head["units"], "m");
+    assert_eq!(head["up"], "y");
+    let joints = head["joints"].as_array().expect("joints").len();
+    assert_eq!(head["joints"][0], "root");
+    assert_eq!(head["parents"].as_array().expect("parents").len(), joints);
+    let frames: Vec<Vec<[f64; 3]>> = lines
+        .map(|l| serde_json::from_str(l).expect("frame"))
+        .collect();
+    assert_eq!(
+        frames.len() as u64,
+        head["frame_count"].as_u64().expect("n")
+    );
+    assert!(frames.iter().all(|f| f.len() == joints));
+
+    let broken = http
+        .post(server.url("/v1/positions"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![(
+                "broken.amc".into(),
+                b":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nnosuchbone 1\n".to_vec(),
+            )],
+        ))
+        .send()
+        .await
+        .expect("send");
+    let body = problem(broken, 422, "invalid-upload").await;
+    assert_eq!(body["line"], 5, "{body}");
+    assert_eq!(body["field"], "amc", "{body}");
+
+    let no_skeleton = http
+        .post(server.url("/v1/positions"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(walk_form(None, vec![("a.amc".into(), amc("07", "01"))]))
+        .send()
+        .await
+        .expect("send");
+    problem(no_skeleton, 422, "invalid-request").await;
+    server.stop();
+}
