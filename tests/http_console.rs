@@ -72,7 +72,8 @@ async fn positions_of_an_upload_as_ndjson() {
     let server = Server::start(Options::new(dir.join("db.sqlite")));
     let http = client();
 
-    let unauthenticated = http
+    // Its own client: the 401 comes before the body is read, which spoils the connection.
+    let unauthenticated = client()
         .post(server.url("/v1/positions"))
         .multipart(walk_form(
             Some(asf("07")),
