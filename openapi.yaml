@@ -19,6 +19,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Health'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /health/ready:
     get:
       tags:
@@ -37,6 +43,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /metrics:
     get:
       tags:
@@ -47,6 +59,12 @@ paths:
           description: Prometheus text exposition
           content:
             text/plain: {}
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/audit:
     get:
       tags:
@@ -76,6 +94,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/AuditList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -140,6 +164,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - identify
@@ -167,6 +197,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -182,6 +218,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/KeyList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -223,6 +265,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -242,6 +290,12 @@ paths:
           description: Revoked
         '404':
           description: No such live key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -282,6 +336,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - admin
@@ -310,6 +370,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '422':
           description: Unreadable walk (with line/column)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -344,6 +410,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/SubjectList'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -386,6 +458,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid fields
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -437,6 +515,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -460,6 +544,12 @@ paths:
                 $ref: '#/components/schemas/SubjectView'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -490,6 +580,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -513,6 +609,12 @@ paths:
                 $ref: '#/components/schemas/Bundle'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -561,6 +663,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - generate
@@ -584,6 +692,12 @@ paths:
                 $ref: '#/components/schemas/ModelList'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -621,6 +735,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - read
@@ -654,6 +774,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -677,6 +803,12 @@ paths:
                 $ref: '#/components/schemas/SampleList'
         '404':
           description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -734,6 +866,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
       security:
       - bearer:
         - enroll
@@ -758,6 +896,12 @@ paths:
           description: Deleted
         '404':
           description: No such sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -810,6 +954,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '503':
           description: Training queue full
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:
@@ -885,6 +1035,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '422':
           description: Unreadable walk or layout mismatch
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
           content:
             application/problem+json:
               schema:

@@ -30,7 +30,7 @@ pub enum ServiceError {
     Upload {
         /// The multipart part (`asf`, `amc`).
         part: String,
-        /// The positioned parse error (boxed: it is large and errors travel in `Result`s).
+        /// The positioned parse error.
         error: Box<ParseError>,
     },
     /// The walk does not have the channels the model needs.
