@@ -127,8 +127,8 @@ async function deleteSubject(id, button) {
   await busy(button, async () => {
     const erased = await call(`/v1/subjects/${encodeURIComponent(id)}`, { method: 'DELETE' });
     realWalks.delete(id);
-    status(`Erased ${id}: ${erased.samples} samples, ${erased.model_versions} model versions, ${erased.jobs} jobs.`);
     await refreshSubjects();
+    status(`Erased ${id}: ${erased.samples} samples, ${erased.model_versions} model versions, ${erased.jobs} jobs.`);
   });
 }
 
