@@ -10,6 +10,7 @@ mod generation;
 mod idempotency;
 mod keys;
 mod limits;
+mod positions;
 mod recognition;
 mod registry;
 mod subjects;
