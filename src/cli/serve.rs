@@ -14,7 +14,8 @@ pub struct DataArgs {
     /// Directory of the SQLite database (created if missing).
     #[arg(long, env = "GAITKEEPER_DATA", default_value = "gaitkeeper-data")]
     pub data: PathBuf,
-    /// A database URL instead of the SQLite file in `--data` (e.g. `postgres://...`).
+    /// A database URL instead of the SQLite file in `--data` (e.g. `postgres://...`); when
+    /// neither this flag nor `GAITKEEPER_DATABASE_URL` is given, `DATABASE_URL` is used if set.
     #[arg(long, env = "GAITKEEPER_DATABASE_URL")]
     pub database_url: Option<String>,
 }
@@ -24,6 +25,11 @@ impl DataArgs {
     pub fn url(&self) -> Result<String> {
         if let Some(url) = &self.database_url {
             return Ok(url.clone());
+        }
+        if let Ok(url) = std::env::var("DATABASE_URL")
+            && !url.is_empty()
+        {
+            return Ok(url);
         }
         std::fs::create_dir_all(&self.data)
             .with_context(|| format!("cannot create {}", self.data.display()))?;
@@ -64,6 +70,13 @@ pub struct ServeArgs {
     /// EM restarts when training (fewer is faster).
     #[arg(long, env = "GAITKEEPER_TRAIN_RESTARTS")]
     train_restarts: Option<usize>,
+    /// Seconds a replica holds a training job without renewing its lease; a job whose replica
+    /// died is taken over by another one after this.
+    #[arg(long, env = "GAITKEEPER_JOB_LEASE_S", default_value_t = 30.0)]
+    job_lease_s: f64,
+    /// Milliseconds between looks at the job queue.
+    #[arg(long, env = "GAITKEEPER_JOB_POLL_MS", default_value_t = 500)]
+    job_poll_ms: u64,
     /// Log format: `json` or `text`.
     #[arg(long, env = "GAITKEEPER_LOG_FORMAT", default_value = "json")]
     log_format: String,
@@ -115,6 +128,8 @@ pub fn run(args: &ServeArgs) -> Result<()> {
         if let Some(workers) = args.cpu_workers {
             config.cpu_workers = workers;
         }
+        config.job_lease_ms = (args.job_lease_s * 1000.0).max(100.0) as i64;
+        config.job_poll_ms = args.job_poll_ms.max(10);
         if let Some(restarts) = args.train_restarts {
             config.train.restarts = restarts.max(1);
         }

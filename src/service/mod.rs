@@ -12,6 +12,7 @@ mod limits;
 mod recognition;
 mod registry;
 mod subjects;
+mod sync;
 mod time;
 mod training;
 mod walks;
@@ -48,8 +49,14 @@ pub struct ServiceConfig {
     pub cpu_queue: usize,
     /// Training jobs running at once.
     pub train_workers: usize,
-    /// Training jobs that may wait.
-    pub train_queue: usize,
+    /// How long a claimed training job stays this replica's without a heartbeat, ms; another
+    /// replica takes over a job whose lease ran out.
+    pub job_lease_ms: i64,
+    /// How often the job worker looks for queued jobs, ms.
+    pub job_poll_ms: u64,
+    /// How often the registry is compared with the database in full (a safety net behind the
+    /// PostgreSQL notifications), ms.
+    pub reconcile_ms: u64,
     /// Sustained requests per second per key (0 = unlimited).
     pub rate_per_s: f64,
     /// Burst per key.
@@ -71,7 +78,9 @@ impl ServiceConfig {
             cpu_workers: cores,
             cpu_queue: 64,
             train_workers: 1,
-            train_queue: 16,
+            job_lease_ms: 30_000,
+            job_poll_ms: 500,
+            reconcile_ms: 30_000,
             rate_per_s: 20.0,
             rate_burst: 40,
             busy_retry_after_s: 2,
@@ -93,20 +102,21 @@ pub struct Service {
     /// Serialises the writes that change the registry (model commits, erasure, import).
     registry_writes: tokio::sync::Mutex<()>,
     ready: AtomicBool,
+    /// This process's name in the job queue's `owner` column.
+    replica_id: String,
+    /// Wakes the job worker when this replica queues a job.
+    jobs_wakeup: tokio::sync::Notify,
+    closing: AtomicBool,
+    background: std::sync::Mutex<Vec<tokio::task::JoinHandle<()>>>,
 }
 
 impl Service {
-    /// Connects, migrates, loads keys and the registry, fails interrupted jobs; ready on return.
+    /// Connects, migrates, loads keys and the registry, and starts the background work (the job
+    /// worker, following other replicas' changes); ready on return. Jobs a stopped process left
+    /// running are taken up again once their lease runs out.
     pub async fn open(config: ServiceConfig) -> Result<Arc<Service>, ServiceError> {
         let store = Store::connect(&config.database_url).await?;
         store.migrate().await?;
-        let interrupted = store.fail_interrupted_jobs(now_ms()).await?;
-        if interrupted > 0 {
-            tracing::warn!(
-                interrupted,
-                "training jobs interrupted by a restart marked failed"
-            );
-        }
         let service = Service {
             limiter: RateLimiter::new(config.rate_per_s, config.rate_burst),
             cpu: CpuPool::new(
@@ -118,13 +128,17 @@ impl Service {
             training: CpuPool::new(
                 "training",
                 config.train_workers,
-                config.train_queue,
+                0,
                 config.busy_retry_after_s.max(5),
             ),
             registry: Registry::default(),
             keys: KeyRing::default(),
             registry_writes: tokio::sync::Mutex::new(()),
             ready: AtomicBool::new(false),
+            replica_id: format!("{}-{}", std::process::id(), random_hex(6)),
+            jobs_wakeup: tokio::sync::Notify::new(),
+            closing: AtomicBool::new(false),
+            background: std::sync::Mutex::new(Vec::new()),
             store,
             config,
         };
@@ -138,12 +152,24 @@ impl Service {
                 .await?;
             tracing::info!(key_id = %info.id, "registered the bootstrap admin key");
         }
+        // Follow changes before loading, so nothing committed in between is missed.
+        let service = Arc::new(service);
+        let follower = service.follow_changes().await?;
         service.load_registry().await?;
+        let jobs = tokio::spawn(Arc::clone(&service).work_jobs());
+        service
+            .background
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .extend(follower.into_iter().chain([jobs]));
         service.ready.store(true, Ordering::SeqCst);
-        Ok(Arc::new(service))
+        tracing::info!(replica = %service.replica_id, "service ready");
+        Ok(service)
     }
 
     async fn load_registry(&self) -> Result<(), ServiceError> {
+        // Changes announced while loading are applied after it, not under it.
+        let _writes = self.registry_writes.lock().await;
         let rows = self.store.active_models().await?;
         let mut models = Vec::with_capacity(rows.len());
         for row in rows {
@@ -254,8 +280,23 @@ impl Service {
         self.keys.load(&self.store).await
     }
 
-    /// Closes the database.
+    /// This replica's name in the job queue.
+    pub fn replica_id(&self) -> &str {
+        &self.replica_id
+    }
+
+    fn is_closing(&self) -> bool {
+        self.closing.load(Ordering::SeqCst)
+    }
+
+    /// Stops the background work and closes the database. A job this replica was training is
+    /// taken up by another replica (or this one, restarted) when its lease runs out.
     pub async fn close(&self) {
+        self.closing.store(true, Ordering::SeqCst);
+        let tasks = std::mem::take(&mut *self.background.lock().unwrap_or_else(|e| e.into_inner()));
+        for task in tasks {
+            task.abort();
+        }
         self.store.close().await;
     }
 }

@@ -264,16 +264,11 @@ impl Service {
             })
             .await??;
         let (asf_bytes, results) = parsed;
-        if upload.asf.is_some() {
-            self.store()
-                .set_subject_skeleton(subject_id, &asf_bytes)
-                .await
-                .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
-        }
         let mut outcome = UploadOutcome {
             created: Vec::new(),
             rejected: Vec::new(),
         };
+        let mut accepted = Vec::new();
         for (name, bytes, walk) in results {
             let walk = match walk {
                 Ok(walk) => walk,
@@ -290,10 +285,22 @@ impl Service {
                 frames: walk.motion.frames() as i64,
                 quality_json: serde_json::to_string(&quality).unwrap_or_default(),
             };
-            self.store()
-                .insert_sample(&row, &asf_bytes, &bytes)
-                .await
-                .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+            accepted.push((row, bytes, name, quality));
+        }
+        // The skeleton and every accepted walk in one transaction: all stored, or none.
+        let writes: Vec<(SampleRow, &[u8], &[u8])> = accepted
+            .iter()
+            .map(|(row, bytes, _, _)| (row.clone(), asf_bytes.as_slice(), bytes.as_slice()))
+            .collect();
+        self.store()
+            .insert_upload(
+                subject_id,
+                upload.asf.is_some().then_some(asf_bytes.as_slice()),
+                &writes,
+            )
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        for (row, _, name, quality) in accepted {
             self.audit(
                 &who.key_id,
                 "sample.enroll",

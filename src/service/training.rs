@@ -1,5 +1,5 @@
-//! Training jobs: queued on the training pool, the old model serving until the new version is
-//! committed and activated.
+//! Training jobs: a queue in the database that every replica's worker claims from under a lease,
+//! the old model serving until the new version is committed and activated.
 
 use super::error::ServiceError;
 use super::registry::RegisteredModel;
@@ -9,7 +9,25 @@ use super::{Principal, Scope, Service};
 use crate::model::{MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, train_subject};
 use crate::store::{JobRow, ModelRow, StoreError};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// A job abandoned by this many replicas (each died or stalled while training it) fails.
+const MAX_ATTEMPTS: i64 = 3;
+
+/// Why a claimed job did not produce a model.
+#[derive(Debug)]
+enum TrainOutcome {
+    /// Another replica holds the job now; this one's work is discarded.
+    LeaseLost,
+    /// Failed or cancelled.
+    Service(ServiceError),
+}
+
+impl From<ServiceError> for TrainOutcome {
+    fn from(error: ServiceError) -> Self {
+        TrainOutcome::Service(error)
+    }
+}
 
 /// The life of a training job.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,7 +73,8 @@ pub fn pipeline_id(config: &TrainConfig) -> String {
 }
 
 impl Service {
-    /// Starts training a new model version of `subject_id` from all its samples.
+    /// Queues training of a new model version of `subject_id` from all its samples. A subject
+    /// has at most one open job: asking again (on any replica) answers with that job.
     pub async fn start_training(
         self: &Arc<Self>,
         who: &Principal,
@@ -73,7 +92,9 @@ impl Service {
                 "subject `{subject_id}` has no samples to train on"
             )));
         }
-        let admission = self.training.admit()?;
+        if let Some(open) = self.store().open_job_of(subject_id).await? {
+            return Ok(open);
+        }
         let now = now_ms();
         let job = JobRow {
             id: random_hex(10),
@@ -85,7 +106,19 @@ impl Service {
             model_version: None,
             error: None,
         };
-        self.store().insert_job(&job).await?;
+        match self.store().insert_job(&job).await {
+            Ok(()) => {}
+            // Another request (here or on another replica) opened one meanwhile.
+            Err(StoreError::Conflict) => {
+                if let Some(open) = self.store().open_job_of(subject_id).await? {
+                    return Ok(open);
+                }
+                return Err(ServiceError::Conflict(
+                    "a training job of this subject changed state meanwhile; retry".into(),
+                ));
+            }
+            Err(other) => return Err(other.into()),
+        }
         self.audit(
             &who.key_id,
             "model.train",
@@ -94,31 +127,67 @@ impl Service {
             &format!("job={}", job.id),
         )
         .await;
-        let service = Arc::clone(self);
-        let running = job.clone();
-        tokio::spawn(async move {
-            service.run_job(running, admission).await;
-        });
+        self.jobs_wakeup.notify_one();
         Ok(job)
+    }
+
+    /// The job worker of this replica: claims queued jobs (and jobs whose owner's lease ran out)
+    /// while a training thread is free, until the service closes.
+    pub(super) async fn work_jobs(self: Arc<Self>) {
+        while !self.is_closing() {
+            while let Ok(admission) = self.training.admit() {
+                let now = now_ms();
+                let claimed = self
+                    .store()
+                    .claim_job(
+                        &self.replica_id,
+                        now,
+                        now + self.config().job_lease_ms,
+                        MAX_ATTEMPTS,
+                    )
+                    .await;
+                match claimed {
+                    Ok(Some(job)) => {
+                        tracing::info!(job_id = %job.id, subject_id = %job.subject_id, "training job claimed");
+                        tokio::spawn(Arc::clone(&self).run_job(job, admission));
+                    }
+                    Ok(None) => break,
+                    Err(error) => {
+                        tracing::error!(%error, "claiming a training job failed");
+                        break;
+                    }
+                }
+            }
+            tokio::select! {
+                () = self.jobs_wakeup.notified() => {}
+                () = tokio::time::sleep(Duration::from_millis(self.config().job_poll_ms)) => {}
+            }
+        }
     }
 
     async fn run_job(self: Arc<Self>, mut job: JobRow, admission: super::limits::Admission) {
         let started = Instant::now();
+        let heartbeat = tokio::spawn(Arc::clone(&self).keep_lease(job.id.clone()));
         let result = self.train_job(&mut job, admission).await;
+        heartbeat.abort();
         let elapsed = started.elapsed().as_secs_f64();
         match result {
             Ok(version) => {
-                job.state = JobState::Succeeded.as_str().into();
-                job.progress = 1.0;
-                job.model_version = Some(version);
                 metrics::histogram!("gaitkeeper_training_seconds").record(elapsed);
+                metrics::counter!("gaitkeeper_training_jobs_total", "state" => "succeeded")
+                    .increment(1);
                 tracing::info!(job_id = %job.id, version, elapsed_s = elapsed, "training succeeded");
+                return;
             }
-            Err(ServiceError::NotFound { .. }) => {
+            Err(TrainOutcome::LeaseLost) => {
+                tracing::warn!(job_id = %job.id, "training discarded: another replica took the job over");
+                return;
+            }
+            Err(TrainOutcome::Service(ServiceError::NotFound { .. })) => {
                 job.state = JobState::Cancelled.as_str().into();
                 tracing::info!(job_id = %job.id, "training cancelled: the subject was erased");
             }
-            Err(error) => {
+            Err(TrainOutcome::Service(error)) => {
                 job.state = JobState::Failed.as_str().into();
                 job.error = Some(match &error {
                     ServiceError::Internal(_) => "internal error".into(),
@@ -130,8 +199,25 @@ impl Service {
         metrics::counter!("gaitkeeper_training_jobs_total", "state" => job.state.clone())
             .increment(1);
         job.updated_at = now_ms();
-        if let Err(error) = self.store().update_job(&job).await {
+        if let Err(error) = self.store().update_job(&job, &self.replica_id).await {
             tracing::error!(job_id = %job.id, %error, "job state could not be stored");
+        }
+    }
+
+    /// Renews this replica's lease on a job every third of the lease until aborted.
+    async fn keep_lease(self: Arc<Self>, job_id: String) {
+        let lease_ms = self.config().job_lease_ms;
+        loop {
+            tokio::time::sleep(Duration::from_millis((lease_ms / 3).max(50) as u64)).await;
+            match self
+                .store()
+                .renew_lease(&job_id, &self.replica_id, now_ms() + lease_ms)
+                .await
+            {
+                Ok(true) => {}
+                Ok(false) => return,
+                Err(error) => tracing::warn!(%job_id, %error, "lease renewal failed"),
+            }
         }
     }
 
@@ -139,19 +225,25 @@ impl Service {
         &self,
         job: &mut JobRow,
         admission: super::limits::Admission,
-    ) -> Result<i64, ServiceError> {
+    ) -> Result<i64, TrainOutcome> {
         let blobs = self
             .store()
             .sample_blobs(&job.subject_id)
             .await
             .map_err(|e| ServiceError::from_store(e, "subject", &job.subject_id))?;
         if blobs.is_empty() {
-            return Err(ServiceError::not_found("subject", &job.subject_id));
+            return Err(ServiceError::not_found("subject", &job.subject_id).into());
         }
-        job.state = JobState::Running.as_str().into();
         job.progress = 0.1;
         job.updated_at = now_ms();
-        self.store().update_job(job).await?;
+        if !self
+            .store()
+            .update_job(job, &self.replica_id)
+            .await
+            .map_err(ServiceError::from)?
+        {
+            return Err(TrainOutcome::LeaseLost);
+        }
         let limits = self.config().walks.clone();
         let config = self.config().train.clone();
         let subject_id = job.subject_id.clone();
@@ -189,11 +281,16 @@ impl Service {
             fit_report_json: serde_json::to_string(&trained.fit_report)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?,
         };
-        let version = match self.store().insert_active_model(&row).await {
+        let version = match self
+            .store()
+            .commit_job_model(&row, &job.id, &self.replica_id, now_ms())
+            .await
+        {
             Err(StoreError::NotFound) => {
-                return Err(ServiceError::not_found("subject", &job.subject_id));
+                return Err(ServiceError::not_found("subject", &job.subject_id).into());
             }
-            other => other?,
+            Err(StoreError::LeaseLost) => return Err(TrainOutcome::LeaseLost),
+            other => other.map_err(ServiceError::from)?,
         };
         self.registry().upsert(RegisteredModel {
             subject_id: job.subject_id.clone(),

@@ -25,6 +25,9 @@ pub struct JobRow {
     pub error: Option<String>,
 }
 
+const COLUMNS: &str =
+    "id, subject_id, state, progress, created_at, updated_at, model_version, error";
+
 fn from_row(row: &AnyRow) -> Result<JobRow, sqlx::Error> {
     Ok(JobRow {
         id: row.try_get("id")?,
@@ -58,11 +61,13 @@ impl Store {
         Ok(())
     }
 
-    /// Updates a job's state; a job erased meanwhile is left alone.
-    pub async fn update_job(&self, job: &JobRow) -> Result<(), StoreError> {
-        sqlx::query(
-            "UPDATE jobs SET state = $1, progress = $2, updated_at = $3, model_version = $4, error = $5 \
-             WHERE id = $6",
+    /// Updates a job's state and progress, provided `owner` still holds it; whether it did.
+    /// A job erased meanwhile, or claimed again by another replica, is left alone.
+    pub async fn update_job(&self, job: &JobRow, owner: &str) -> Result<bool, StoreError> {
+        let done = sqlx::query(
+            "UPDATE jobs SET state = $1, progress = $2, updated_at = $3, model_version = $4, error = $5, \
+             lease_until = CASE WHEN $1 IN ('queued', 'running') THEN lease_until ELSE NULL END \
+             WHERE id = $6 AND owner = $7",
         )
         .bind(&job.state)
         .bind(job.progress)
@@ -70,9 +75,91 @@ impl Store {
         .bind(job.model_version)
         .bind(&job.error)
         .bind(&job.id)
+        .bind(owner)
         .execute(self.pool())
         .await?;
-        Ok(())
+        Ok(done.rows_affected() > 0)
+    }
+
+    /// The queued or running job of a subject, when there is one.
+    pub async fn open_job_of(&self, subject_id: &str) -> Result<Option<JobRow>, StoreError> {
+        let row = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "SELECT {COLUMNS} FROM jobs WHERE subject_id = $1 AND state IN ('queued', 'running')"
+        )))
+        .bind(subject_id)
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(row.as_ref().map(from_row).transpose()?)
+    }
+
+    /// Claims the oldest job that is queued, or running under a lease that ran out before
+    /// `now`, for `owner` until `lease_until`. At most one caller gets a given job: PostgreSQL
+    /// locks the row (`FOR UPDATE SKIP LOCKED`, so replicas do not wait on each other); SQLite
+    /// runs the statement under its single writer. Jobs abandoned `max_attempts` times fail.
+    pub async fn claim_job(
+        &self,
+        owner: &str,
+        now: i64,
+        lease_until: i64,
+        max_attempts: i64,
+    ) -> Result<Option<JobRow>, StoreError> {
+        sqlx::query(
+            "UPDATE jobs SET state = 'failed', error = 'abandoned: its server stopped while training', \
+             updated_at = $1, lease_until = NULL \
+             WHERE state = 'running' AND lease_until < $1 AND attempts >= $2",
+        )
+        .bind(now)
+        .bind(max_attempts)
+        .execute(self.pool())
+        .await?;
+        let lock = match self.backend() {
+            super::Backend::Postgres => " FOR UPDATE SKIP LOCKED",
+            super::Backend::Sqlite => "",
+        };
+        let row = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "UPDATE jobs SET state = 'running', owner = $1, lease_until = $2, updated_at = $3, \
+             attempts = attempts + 1 WHERE id = (SELECT id FROM jobs \
+             WHERE state = 'queued' OR (state = 'running' AND lease_until < $3) \
+             ORDER BY created_at, id LIMIT 1{lock}) RETURNING {COLUMNS}"
+        )))
+        .bind(owner)
+        .bind(lease_until)
+        .bind(now)
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(row.as_ref().map(from_row).transpose()?)
+    }
+
+    /// Extends `owner`'s lease on a running job; false when the job is no longer its own.
+    pub async fn renew_lease(
+        &self,
+        id: &str,
+        owner: &str,
+        lease_until: i64,
+    ) -> Result<bool, StoreError> {
+        let done = sqlx::query(
+            "UPDATE jobs SET lease_until = $1 WHERE id = $2 AND owner = $3 AND state = 'running'",
+        )
+        .bind(lease_until)
+        .bind(id)
+        .bind(owner)
+        .execute(self.pool())
+        .await?;
+        Ok(done.rows_affected() > 0)
+    }
+
+    /// Who holds a job and until when (for operators and tests).
+    pub async fn job_lease(&self, id: &str) -> Result<(Option<String>, Option<i64>, i64), StoreError> {
+        let row = sqlx::query("SELECT owner, lease_until, attempts FROM jobs WHERE id = $1")
+            .bind(id)
+            .fetch_optional(self.pool())
+            .await?
+            .ok_or(StoreError::NotFound)?;
+        Ok((
+            row.try_get("owner")?,
+            row.try_get("lease_until")?,
+            row.try_get("attempts")?,
+        ))
     }
 
     /// One job.
@@ -86,17 +173,5 @@ impl Store {
         .await?
         .ok_or(StoreError::NotFound)?;
         Ok(from_row(&row)?)
-    }
-
-    /// Marks jobs left queued or running by a previous process as failed; returns how many.
-    pub async fn fail_interrupted_jobs(&self, now: i64) -> Result<u64, StoreError> {
-        let done = sqlx::query(
-            "UPDATE jobs SET state = 'failed', error = 'interrupted by a server restart', updated_at = $1 \
-             WHERE state IN ('queued', 'running')",
-        )
-        .bind(now)
-        .execute(self.pool())
-        .await?;
-        Ok(done.rows_affected())
     }
 }

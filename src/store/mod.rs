@@ -34,6 +34,9 @@ pub enum StoreError {
     /// A row the operation needs does not exist.
     #[error("not found")]
     NotFound,
+    /// A training job's lease passed to another replica before this one committed.
+    #[error("the job's lease was lost")]
+    LeaseLost,
     /// Schema migration failed.
     #[error("migration failed: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
@@ -53,11 +56,31 @@ impl From<sqlx::Error> for StoreError {
 }
 
 /// The migrations in `migrations/`, embedded in the binary in order.
-const MIGRATIONS: &[(i64, &str, &str)] = &[(
-    1,
-    "initial",
-    include_str!("../../migrations/0001_initial.sql"),
-)];
+const MIGRATIONS: &[(i64, &str, &str)] = &[
+    (
+        1,
+        "initial",
+        include_str!("../../migrations/0001_initial.sql"),
+    ),
+    (
+        2,
+        "scale out",
+        include_str!("../../migrations/0002_scale_out.sql"),
+    ),
+];
+
+/// The PostgreSQL channel on which committed changes of a subject's registry entry are announced
+/// (payload: the subject id).
+pub const SUBJECT_CHANNEL: &str = "gaitkeeper_subjects";
+
+/// Which database engine is behind the `Any` pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// Embedded SQLite (one machine, one server process).
+    Sqlite,
+    /// PostgreSQL (several replicas).
+    Postgres,
+}
 
 fn migrator() -> Migrator {
     let migrations = MIGRATIONS
@@ -82,6 +105,7 @@ fn migrator() -> Migrator {
 #[derive(Debug, Clone)]
 pub struct Store {
     pool: AnyPool,
+    backend: Backend,
 }
 
 impl Store {
@@ -91,6 +115,15 @@ impl Store {
         // SQLite has one writer: one connection serialises writes (no SQLITE_BUSY on a read
         // transaction upgrading to a write) and keeps an in-memory database alive.
         let sqlite = url.starts_with("sqlite");
+        let backend = if sqlite {
+            Backend::Sqlite
+        } else if url.starts_with("postgres") {
+            Backend::Postgres
+        } else {
+            return Err(StoreError::Database(sqlx::Error::Configuration(
+                "unsupported database URL scheme (use sqlite: or postgres:)".into(),
+            )));
+        };
         let pool = AnyPoolOptions::new()
             .max_connections(if sqlite { 1 } else { 8 })
             .min_connections(if sqlite { 1 } else { 0 })
@@ -103,7 +136,9 @@ impl Store {
                 .execute(&pool)
                 .await
                 .ok();
-            sqlx::query("PRAGMA synchronous = NORMAL")
+            // FULL: a commit is on disk (WAL fsynced) before the caller hears 2xx, so an answered
+            // write survives a power cut as well as a killed process.
+            sqlx::query("PRAGMA synchronous = FULL")
                 .execute(&pool)
                 .await?;
             sqlx::query("PRAGMA busy_timeout = 5000")
@@ -113,7 +148,7 @@ impl Store {
                 .execute(&pool)
                 .await?;
         }
-        Ok(Store { pool })
+        Ok(Store { pool, backend })
     }
 
     /// Applies every migration not yet applied.
@@ -131,6 +166,29 @@ impl Store {
     /// Closes every connection.
     pub async fn close(&self) {
         self.pool.close().await;
+    }
+
+    /// The engine behind this store.
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// Inside a transaction: announces to every replica that `subject_id`'s registry entry
+    /// changed. PostgreSQL delivers the notification only if and when the transaction commits;
+    /// on SQLite (a single server) it does nothing.
+    pub(crate) async fn announce(
+        &self,
+        conn: &mut sqlx::AnyConnection,
+        subject_id: &str,
+    ) -> Result<(), StoreError> {
+        if self.backend == Backend::Postgres {
+            sqlx::query("SELECT pg_notify($1, $2)")
+                .bind(SUBJECT_CHANNEL)
+                .bind(subject_id)
+                .execute(conn)
+                .await?;
+        }
+        Ok(())
     }
 
     pub(crate) fn pool(&self) -> &AnyPool {

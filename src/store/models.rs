@@ -42,8 +42,36 @@ impl Store {
     /// Adds a model version (numbered after the highest) and makes it active, in one transaction.
     /// Returns the version; [`StoreError::NotFound`] when the subject is gone.
     pub async fn insert_active_model(&self, row: &ModelRow) -> Result<i64, StoreError> {
+        self.commit_model(row, None).await
+    }
+
+    /// Like [`Store::insert_active_model`], for a training job: in the same transaction the job
+    /// must still be running under `owner` (else [`StoreError::LeaseLost`] and nothing is
+    /// written), and it is marked succeeded with the new version. A model is therefore produced
+    /// once per job even when a replica lost its lease and another one trained again.
+    pub async fn commit_job_model(
+        &self,
+        row: &ModelRow,
+        job_id: &str,
+        owner: &str,
+        now: i64,
+    ) -> Result<i64, StoreError> {
+        self.commit_model(row, Some((job_id, owner, now))).await
+    }
+
+    async fn commit_model(
+        &self,
+        row: &ModelRow,
+        job: Option<(&str, &str, i64)>,
+    ) -> Result<i64, StoreError> {
         let mut tx = self.pool().begin().await?;
-        let exists = sqlx::query("SELECT id FROM subjects WHERE id = $1")
+        // Lock the subject row on PostgreSQL so an erasure or another commit waits for us;
+        // SQLite transactions are serialised by its single writer.
+        let lock = match self.backend() {
+            super::Backend::Postgres => "SELECT id FROM subjects WHERE id = $1 FOR UPDATE",
+            super::Backend::Sqlite => "SELECT id FROM subjects WHERE id = $1",
+        };
+        let exists = sqlx::query(lock)
             .bind(&row.subject_id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -58,6 +86,22 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?
         .try_get("next")?;
+        if let Some((job_id, owner, now)) = job {
+            let done = sqlx::query(
+                "UPDATE jobs SET state = 'succeeded', progress = 1.0, updated_at = $1, \
+                 model_version = $2, lease_until = NULL WHERE id = $3 AND owner = $4 AND state = 'running'",
+            )
+            .bind(now)
+            .bind(version)
+            .bind(job_id)
+            .bind(owner)
+            .execute(&mut *tx)
+            .await?;
+            if done.rows_affected() == 0 {
+                tx.rollback().await?;
+                return Err(StoreError::LeaseLost);
+            }
+        }
         sqlx::query(sqlx::AssertSqlSafe(format!(
             "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7)"
         )))
@@ -75,6 +119,7 @@ impl Store {
             .bind(&row.subject_id)
             .execute(&mut *tx)
             .await?;
+        self.announce(&mut tx, &row.subject_id).await?;
         tx.commit().await?;
         Ok(version)
     }
@@ -115,19 +160,50 @@ impl Store {
         Ok(rows.iter().map(from_row).collect::<Result<_, _>>()?)
     }
 
+    /// The active version of one subject, when it has one.
+    pub async fn active_model(&self, subject_id: &str) -> Result<Option<ModelRow>, StoreError> {
+        let row = sqlx::query(
+            "SELECT m.subject_id, m.version, m.created_at, m.pipeline, m.sample_ids, m.model_json, \
+             m.fit_report_json FROM models m JOIN subjects s \
+             ON s.id = m.subject_id AND s.active_version = m.version WHERE s.id = $1",
+        )
+        .bind(subject_id)
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(row.as_ref().map(from_row).transpose()?)
+    }
+
+    /// `(subject id, active version)` of every subject with a model, in id order: what a
+    /// replica compares with its registry to catch up on changes it may have missed.
+    pub async fn active_versions(&self) -> Result<Vec<(String, i64)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT id, active_version FROM subjects WHERE active_version IS NOT NULL ORDER BY id",
+        )
+        .fetch_all(self.pool())
+        .await?;
+        rows.iter()
+            .map(|row| Ok((row.try_get("id")?, row.try_get("active_version")?)))
+            .collect::<Result<_, sqlx::Error>>()
+            .map_err(StoreError::from)
+    }
+
     /// Makes an existing version the active one.
     pub async fn activate_model(&self, subject_id: &str, version: i64) -> Result<(), StoreError> {
+        let mut tx = self.pool().begin().await?;
         let done = sqlx::query(
             "UPDATE subjects SET active_version = $1 WHERE id = $2 AND EXISTS \
              (SELECT 1 FROM models WHERE subject_id = $2 AND version = $1)",
         )
         .bind(version)
         .bind(subject_id)
-        .execute(self.pool())
+        .execute(&mut *tx)
         .await?;
         if done.rows_affected() == 0 {
+            tx.rollback().await?;
             return Err(StoreError::NotFound);
         }
+        self.announce(&mut tx, subject_id).await?;
+        tx.commit().await?;
         Ok(())
     }
 
@@ -165,6 +241,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
+        self.announce(&mut tx, &subject.id).await?;
         tx.commit().await?;
         Ok(())
     }

@@ -67,6 +67,49 @@ impl Store {
         Ok(())
     }
 
+    /// Stores one upload in one transaction: the subject's skeleton (when given) and every
+    /// sample, or nothing; [`StoreError::NotFound`] when the subject does not exist.
+    pub async fn insert_upload(
+        &self,
+        subject_id: &str,
+        skeleton_asf: Option<&[u8]>,
+        samples: &[(SampleRow, &[u8], &[u8])],
+    ) -> Result<(), StoreError> {
+        let mut tx = self.pool().begin().await?;
+        let exists = sqlx::query("SELECT id FROM subjects WHERE id = $1")
+            .bind(subject_id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        if exists.is_none() {
+            tx.rollback().await?;
+            return Err(StoreError::NotFound);
+        }
+        if let Some(asf) = skeleton_asf {
+            sqlx::query("UPDATE subjects SET skeleton_asf = $1 WHERE id = $2")
+                .bind(asf)
+                .bind(subject_id)
+                .execute(&mut *tx)
+                .await?;
+        }
+        for (row, asf, amc) in samples {
+            sqlx::query(
+                "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7)",
+            )
+            .bind(&row.id)
+            .bind(subject_id)
+            .bind(row.created_at)
+            .bind(row.frames)
+            .bind(*asf)
+            .bind(*amc)
+            .bind(&row.quality_json)
+            .execute(&mut *tx)
+            .await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
     /// The samples of a subject, oldest first.
     pub async fn samples_of(&self, subject_id: &str) -> Result<Vec<SampleRow>, StoreError> {
         let rows = sqlx::query(

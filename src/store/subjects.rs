@@ -175,6 +175,7 @@ impl Store {
             tx.rollback().await?;
             return Err(StoreError::NotFound);
         }
+        self.announce(&mut tx, id).await?;
         tx.commit().await?;
         Ok(Erasure {
             samples,

@@ -1,0 +1,126 @@
+//! Keeping this replica's registry in step with the database when other replicas change it.
+//!
+//! On PostgreSQL every store transaction that changes a subject's active model (training,
+//! activation, import, erasure) sends `NOTIFY gaitkeeper_subjects, '<subject id>'`, delivered on
+//! commit. Each replica listens, re-reads that subject's active model and applies it (or drops
+//! it), typically within milliseconds. Behind that, and after a lost listener connection, a full
+//! comparison of `(subject, active version)` with the registry catches anything missed.
+
+use super::Service;
+use super::error::ServiceError;
+use super::registry::RegisteredModel;
+use crate::model::SubjectModel;
+use crate::store::{Backend, SUBJECT_CHANNEL};
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::task::JoinHandle;
+
+impl Service {
+    /// Starts following changes; returns the background tasks. The listener is connected before
+    /// this returns, so a registry loaded afterwards misses nothing.
+    pub(super) async fn follow_changes(self: &Arc<Self>) -> Result<Vec<JoinHandle<()>>, ServiceError> {
+        let mut tasks = Vec::new();
+        if self.store().backend() == Backend::Postgres {
+            let mut listener = sqlx::postgres::PgListener::connect(&self.config().database_url)
+                .await
+                .map_err(|e| ServiceError::Internal(format!("cannot listen for changes: {e}")))?;
+            listener
+                .listen(SUBJECT_CHANNEL)
+                .await
+                .map_err(|e| ServiceError::Internal(format!("cannot listen for changes: {e}")))?;
+            let service = Arc::clone(self);
+            tasks.push(tokio::spawn(async move {
+                loop {
+                    match listener.try_recv().await {
+                        Ok(Some(notification)) => {
+                            let subject_id = notification.payload().to_string();
+                            if let Err(error) = service.refresh_subject(&subject_id).await {
+                                tracing::error!(%subject_id, %error, "registry refresh failed");
+                            }
+                        }
+                        // The connection was lost (and is re-made on the next call):
+                        // notifications may have been missed.
+                        Ok(None) => {
+                            tracing::warn!("change listener reconnecting; reconciling the registry");
+                            if let Err(error) = service.reconcile_registry().await {
+                                tracing::error!(%error, "registry reconciliation failed");
+                            }
+                        }
+                        Err(error) => {
+                            tracing::error!(%error, "change listener failed; retrying");
+                            tokio::time::sleep(Duration::from_secs(1)).await;
+                        }
+                    }
+                }
+            }));
+        }
+        let service = Arc::clone(self);
+        tasks.push(tokio::spawn(async move {
+            let period = Duration::from_millis(service.config().reconcile_ms.max(100));
+            loop {
+                tokio::time::sleep(period).await;
+                if let Err(error) = service.reconcile_registry().await {
+                    tracing::error!(%error, "registry reconciliation failed");
+                }
+            }
+        }));
+        Ok(tasks)
+    }
+
+    /// Re-reads one subject's active model from the database and applies it to the registry.
+    pub async fn refresh_subject(&self, subject_id: &str) -> Result<(), ServiceError> {
+        let _writes = self.registry_writes.lock().await;
+        match self.store().active_model(subject_id).await? {
+            None => {
+                if self.registry().remove(subject_id) {
+                    tracing::info!(%subject_id, "subject left the registry (changed elsewhere)");
+                }
+            }
+            Some(row) => {
+                if self.registry().get(subject_id).map(|m| m.version) == Some(row.version) {
+                    return Ok(());
+                }
+                let mut model = SubjectModel::from_json(&row.model_json)
+                    .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
+                model.subject = row.subject_id.clone();
+                tracing::info!(%subject_id, version = row.version, "registry entry refreshed");
+                self.registry().upsert(RegisteredModel {
+                    subject_id: row.subject_id,
+                    version: row.version,
+                    pipeline: row.pipeline,
+                    model,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Compares every `(subject, active version)` in the database with the registry and refreshes
+    /// the subjects that differ; returns how many did.
+    pub async fn reconcile_registry(&self) -> Result<usize, ServiceError> {
+        let stored: HashMap<String, i64> = self.store().active_versions().await?.into_iter().collect();
+        let snapshot = self.registry().snapshot();
+        let mut stale: Vec<String> = snapshot
+            .iter()
+            .filter(|m| stored.get(&m.subject_id) != Some(&m.version))
+            .map(|m| m.subject_id.clone())
+            .collect();
+        let cached: HashMap<&str, i64> = snapshot
+            .iter()
+            .map(|m| (m.subject_id.as_str(), m.version))
+            .collect();
+        stale.extend(
+            stored
+                .iter()
+                .filter(|(id, version)| cached.get(id.as_str()) != Some(version))
+                .map(|(id, _)| id.clone()),
+        );
+        stale.sort();
+        stale.dedup();
+        for subject_id in &stale {
+            self.refresh_subject(subject_id).await?;
+        }
+        Ok(stale.len())
+    }
+}
