@@ -63,7 +63,10 @@ async fn finished(http: &reqwest::Client, at: &Replica, id: &str) -> Value {
     let deadline = Instant::now() + Duration::from_secs(120);
     loop {
         let job = job(http, at, id).await;
-        if matches!(job["state"].as_str(), Some("succeeded" | "failed" | "cancelled")) {
+        if matches!(
+            job["state"].as_str(),
+            Some("succeeded" | "failed" | "cancelled")
+        ) {
             return job;
         }
         assert!(Instant::now() < deadline, "job did not finish: {job}");
@@ -115,7 +118,10 @@ async fn replicas_share_one_postgres() {
         return;
     };
     let http = http();
-    let lease = [("GAITKEEPER_JOB_LEASE_S", "1.5"), ("GAITKEEPER_JOB_POLL_MS", "100")];
+    let lease = [
+        ("GAITKEEPER_JOB_LEASE_S", "1.5"),
+        ("GAITKEEPER_JOB_POLL_MS", "100"),
+    ];
     let a = Replica::start(&url, &lease).await;
     let b = Replica::start(&url, &lease).await;
 
@@ -126,7 +132,10 @@ async fn replicas_share_one_postgres() {
     let again = train(&http, &b, "07").await;
     assert_eq!(first["id"], again["id"], "one open job per subject");
     let done = finished(&http, &b, first["id"].as_str().unwrap()).await;
-    assert_eq!((done["state"].as_str(), done["model_version"].as_i64()), (Some("succeeded"), Some(1)));
+    assert_eq!(
+        (done["state"].as_str(), done["model_version"].as_i64()),
+        (Some("succeeded"), Some(1))
+    );
     let job16 = train(&http, &b, "16").await;
     finished(&http, &a, job16["id"].as_str().unwrap()).await;
     let models: Value = http
@@ -138,7 +147,11 @@ async fn replicas_share_one_postgres() {
         .json()
         .await
         .unwrap();
-    assert_eq!(models["models"].as_array().map(Vec::len), Some(1), "{models}");
+    assert_eq!(
+        models["models"].as_array().map(Vec::len),
+        Some(1),
+        "{models}"
+    );
 
     // Both replicas identify with both models within a second.
     for replica in [&a, &b] {
@@ -181,7 +194,9 @@ async fn replicas_share_one_postgres() {
     assert_eq!(done["state"], "succeeded", "{done}");
     assert_eq!(done["model_version"], 1, "{done}");
     eventually(Duration::from_secs(1), || async {
-        candidates(&http, &c, "35", "07").await.contains(&"35".to_string())
+        candidates(&http, &c, "35", "07")
+            .await
+            .contains(&"35".to_string())
     })
     .await;
 }
@@ -194,7 +209,7 @@ async fn enrollments_survive_sigkill(url: &str) {
     let base = server.base.clone();
     let (acks, mut acked) = tokio::sync::mpsc::unbounded_channel::<(String, Vec<String>)>();
     let mut tasks = Vec::new();
-    for i in 0..24 {
+    for i in 0..40 {
         let http = http.clone();
         let base = base.clone();
         let acks = acks.clone();
@@ -238,9 +253,12 @@ async fn enrollments_survive_sigkill(url: &str) {
     // Kill once about a third of the uploads were answered.
     let mut answered = Vec::new();
     while let Some(ack) = acked.recv().await {
-        let uploads = answered.iter().filter(|(_, s): &&(String, Vec<String>)| !s.is_empty()).count();
+        let uploads = answered
+            .iter()
+            .filter(|(_, s): &&(String, Vec<String>)| !s.is_empty())
+            .count();
         answered.push(ack);
-        if uploads >= 6 {
+        if uploads >= 3 {
             server.kill();
             break;
         }
@@ -251,7 +269,10 @@ async fn enrollments_survive_sigkill(url: &str) {
     while let Ok(ack) = acked.try_recv() {
         answered.push(ack);
     }
-    assert!(answered.iter().any(|(_, s)| !s.is_empty()), "no upload was answered");
+    assert!(
+        answered.iter().any(|(_, s)| !s.is_empty()),
+        "no upload was answered"
+    );
 
     let server = Replica::start(url, &[]).await;
     for (id, samples) in &answered {
@@ -280,10 +301,16 @@ async fn enrollments_survive_sigkill(url: &str) {
             })
             .unwrap_or_default();
         for sample in samples {
-            assert!(stored.contains(sample), "acknowledged sample {sample} of {id} lost");
+            assert!(
+                stored.contains(sample),
+                "acknowledged sample {sample} of {id} lost"
+            );
         }
         // An upload is all or nothing: both walks or neither.
-        assert!(stored.is_empty() || stored.len() == 2, "{id} half-written: {stored:?}");
+        assert!(
+            stored.is_empty() || stored.len() == 2,
+            "{id} half-written: {stored:?}"
+        );
     }
     println!(
         "{} answered writes ({} uploads) all survived kill -9",

@@ -62,18 +62,33 @@ async fn contract(url: &str) {
     assert!(!alice.has_skeleton);
     assert_eq!(alice.samples, 0);
     assert_eq!(alice.active_version, None);
-    assert!(matches!(store.subject("nobody").await, Err(StoreError::NotFound)));
+    assert!(matches!(
+        store.subject("nobody").await,
+        Err(StoreError::NotFound)
+    ));
     let page = store.subjects_page(None, 1).await.unwrap();
     assert_eq!(page.len(), 1);
     let page = store.subjects_page(Some("alice"), 10).await.unwrap();
-    assert_eq!(page.iter().map(|s| s.id.as_str()).collect::<Vec<_>>(), ["bob"]);
+    assert_eq!(
+        page.iter().map(|s| s.id.as_str()).collect::<Vec<_>>(),
+        ["bob"]
+    );
     assert_eq!(store.expired_subjects("2031-01-02").await.unwrap().len(), 2);
-    assert!(store.expired_subjects("2030-01-01").await.unwrap().is_empty());
+    assert!(
+        store
+            .expired_subjects("2030-01-01")
+            .await
+            .unwrap()
+            .is_empty()
+    );
 
     // Blobs: arbitrary bytes (NUL, high bytes) round-trip as BYTEA/BLOB.
     let asf: Vec<u8> = (0..=255u8).chain([0, 0, 255]).collect();
     store.set_subject_skeleton("alice", &asf).await.unwrap();
-    assert_eq!(store.subject_skeleton("alice").await.unwrap(), Some(asf.clone()));
+    assert_eq!(
+        store.subject_skeleton("alice").await.unwrap(),
+        Some(asf.clone())
+    );
     assert!(store.subject("alice").await.unwrap().has_skeleton);
     assert_eq!(store.subject_skeleton("bob").await.unwrap(), None);
 
@@ -85,7 +100,10 @@ async fn contract(url: &str) {
         frames: 321,
         quality_json: "{\"ok\":true}".into(),
     };
-    store.insert_sample(&sample, &asf, b"\x1f\x8b gz").await.unwrap();
+    store
+        .insert_sample(&sample, &asf, b"\x1f\x8b gz")
+        .await
+        .unwrap();
     let orphan = SampleRow {
         id: "s2".into(),
         subject_id: "nobody".into(),
@@ -95,33 +113,70 @@ async fn contract(url: &str) {
         store.insert_sample(&orphan, &asf, b"x").await,
         Err(StoreError::NotFound)
     ));
-    assert_eq!(store.samples_of("alice").await.unwrap(), vec![sample.clone()]);
+    assert_eq!(
+        store.samples_of("alice").await.unwrap(),
+        vec![sample.clone()]
+    );
     let blobs = store.sample_blobs("alice").await.unwrap();
     assert_eq!(blobs[0].amc, b"\x1f\x8b gz");
     assert_eq!(blobs[0].skeleton_asf, asf);
     assert_eq!(store.subject("alice").await.unwrap().samples, 1);
 
     // Models: numbered, active, activation, the registry queries.
-    assert_eq!(store.insert_active_model(&model("alice", "{\"v\":1}")).await.unwrap(), 1);
-    assert_eq!(store.insert_active_model(&model("alice", "{\"v\":2}")).await.unwrap(), 2);
+    assert_eq!(
+        store
+            .insert_active_model(&model("alice", "{\"v\":1}"))
+            .await
+            .unwrap(),
+        1
+    );
+    assert_eq!(
+        store
+            .insert_active_model(&model("alice", "{\"v\":2}"))
+            .await
+            .unwrap(),
+        2
+    );
     assert!(matches!(
         store.insert_active_model(&model("nobody", "{}")).await,
         Err(StoreError::NotFound)
     ));
-    assert_eq!(store.subject("alice").await.unwrap().active_version, Some(2));
+    assert_eq!(
+        store.subject("alice").await.unwrap().active_version,
+        Some(2)
+    );
     store.activate_model("alice", 1).await.unwrap();
-    assert!(matches!(store.activate_model("alice", 9).await, Err(StoreError::NotFound)));
+    assert!(matches!(
+        store.activate_model("alice", 9).await,
+        Err(StoreError::NotFound)
+    ));
     let active = store.active_model("alice").await.unwrap().expect("active");
-    assert_eq!((active.version, active.model_json.as_str()), (1, "{\"v\":1}"));
+    assert_eq!(
+        (active.version, active.model_json.as_str()),
+        (1, "{\"v\":1}")
+    );
     assert_eq!(store.active_model("bob").await.unwrap(), None);
     assert_eq!(store.active_models().await.unwrap().len(), 1);
-    assert_eq!(store.active_versions().await.unwrap(), vec![("alice".to_string(), 1)]);
+    assert_eq!(
+        store.active_versions().await.unwrap(),
+        vec![("alice".to_string(), 1)]
+    );
     assert_eq!(store.models_of("alice").await.unwrap().len(), 2);
-    assert_eq!(store.model("alice", 2).await.unwrap().model_json, "{\"v\":2}");
+    assert_eq!(
+        store.model("alice", 2).await.unwrap().model_json,
+        "{\"v\":2}"
+    );
 
     // Import: all or nothing.
     store
-        .import_subject(&subject("carol"), &[ModelRow { version: 1, ..model("carol", "{}") }], Some(1))
+        .import_subject(
+            &subject("carol"),
+            &[ModelRow {
+                version: 1,
+                ..model("carol", "{}")
+            }],
+            Some(1),
+        )
         .await
         .unwrap();
     assert!(
@@ -130,7 +185,10 @@ async fn contract(url: &str) {
             .await
             .is_err()
     );
-    assert_eq!(store.subject("carol").await.unwrap().active_version, Some(1));
+    assert_eq!(
+        store.subject("carol").await.unwrap().active_version,
+        Some(1)
+    );
 
     // Jobs: one open job per subject, claims, leases, ownership, commit with the job.
     store.insert_job(&job("j1", "bob", 10)).await.unwrap();
@@ -139,38 +197,77 @@ async fn contract(url: &str) {
         Err(StoreError::Conflict)
     ));
     assert_eq!(store.open_job_of("bob").await.unwrap().unwrap().id, "j1");
-    let claimed = store.claim_job("r1", 100, 1_000, 3).await.unwrap().expect("claim");
-    assert_eq!((claimed.id.as_str(), claimed.state.as_str()), ("j1", "running"));
-    assert_eq!(store.claim_job("r2", 200, 1_100, 3).await.unwrap(), None, "leased");
+    let claimed = store
+        .claim_job("r1", 100, 1_000, 3)
+        .await
+        .unwrap()
+        .expect("claim");
+    assert_eq!(
+        (claimed.id.as_str(), claimed.state.as_str()),
+        ("j1", "running")
+    );
+    assert_eq!(
+        store.claim_job("r2", 200, 1_100, 3).await.unwrap(),
+        None,
+        "leased"
+    );
     assert!(store.renew_lease("j1", "r1", 2_000).await.unwrap());
     assert!(!store.renew_lease("j1", "r2", 2_000).await.unwrap());
     // The lease runs out: another replica takes over and the first one's commit is refused.
-    let taken = store.claim_job("r2", 2_001, 3_000, 3).await.unwrap().expect("take over");
+    let taken = store
+        .claim_job("r2", 2_001, 3_000, 3)
+        .await
+        .unwrap()
+        .expect("take over");
     assert_eq!(taken.id, "j1");
-    assert_eq!(store.job_lease("j1").await.unwrap(), (Some("r2".into()), Some(3_000), 2));
+    assert_eq!(
+        store.job_lease("j1").await.unwrap(),
+        (Some("r2".into()), Some(3_000), 2)
+    );
     assert!(matches!(
-        store.commit_job_model(&model("bob", "{\"by\":1}"), "j1", "r1", 2_500).await,
+        store
+            .commit_job_model(&model("bob", "{\"by\":1}"), "j1", "r1", 2_500)
+            .await,
         Err(StoreError::LeaseLost)
     ));
-    assert_eq!(store.models_of("bob").await.unwrap().len(), 0, "nothing half-written");
+    assert_eq!(
+        store.models_of("bob").await.unwrap().len(),
+        0,
+        "nothing half-written"
+    );
     let mut progress = taken.clone();
     progress.progress = 0.5;
     assert!(store.update_job(&progress, "r2").await.unwrap());
     assert!(!store.update_job(&progress, "r1").await.unwrap());
     assert_eq!(
-        store.commit_job_model(&model("bob", "{\"by\":2}"), "j1", "r2", 2_600).await.unwrap(),
+        store
+            .commit_job_model(&model("bob", "{\"by\":2}"), "j1", "r2", 2_600)
+            .await
+            .unwrap(),
         1
     );
     let done = store.job("j1").await.unwrap();
-    assert_eq!((done.state.as_str(), done.progress, done.model_version), ("succeeded", 1.0, Some(1)));
+    assert_eq!(
+        (done.state.as_str(), done.progress, done.model_version),
+        ("succeeded", 1.0, Some(1))
+    );
     assert_eq!(store.open_job_of("bob").await.unwrap(), None);
     // Abandoned too often: failed, not claimed again.
     store.insert_job(&job("j3", "alice", 20)).await.unwrap();
     for (i, owner) in ["a", "b", "c"].iter().enumerate() {
         let now = 10_000 * (i as i64 + 1);
-        assert!(store.claim_job(owner, now, now + 1, 3).await.unwrap().is_some());
+        assert!(
+            store
+                .claim_job(owner, now, now + 1, 3)
+                .await
+                .unwrap()
+                .is_some()
+        );
     }
-    assert_eq!(store.claim_job("d", 100_000, 100_001, 3).await.unwrap(), None);
+    assert_eq!(
+        store.claim_job("d", 100_000, 100_001, 3).await.unwrap(),
+        None
+    );
     assert_eq!(store.job("j3").await.unwrap().state, "failed");
 
     // Keys.
@@ -187,9 +284,15 @@ async fn contract(url: &str) {
     assert_eq!(store.key("k1").await.unwrap(), Some(key.clone()));
     store.expire_key("k1", 99).await.unwrap();
     store.revoke_key("k1", 50).await.unwrap();
-    assert!(matches!(store.revoke_key("k1", 51).await, Err(StoreError::NotFound)));
+    assert!(matches!(
+        store.revoke_key("k1", 51).await,
+        Err(StoreError::NotFound)
+    ));
     let keys = store.keys().await.unwrap();
-    assert_eq!((keys[0].expires_at, keys[0].revoked_at), (Some(99), Some(50)));
+    assert_eq!(
+        (keys[0].expires_at, keys[0].revoked_at),
+        (Some(99), Some(50))
+    );
 
     // Audit.
     for i in 0..3 {
@@ -207,16 +310,28 @@ async fn contract(url: &str) {
             .unwrap();
     }
     let page = store.audit_page(i64::MAX, 2).await.unwrap();
-    assert_eq!(page.iter().map(|e| e.id.as_str()).collect::<Vec<_>>(), ["e2", "e1"]);
-    assert_eq!(store.audit_page(1_001, 10).await.unwrap()[0].subject_id, None);
+    assert_eq!(
+        page.iter().map(|e| e.id.as_str()).collect::<Vec<_>>(),
+        ["e2", "e1"]
+    );
+    assert_eq!(
+        store.audit_page(1_001, 10).await.unwrap()[0].subject_id,
+        None
+    );
 
     // Idempotency.
-    assert_eq!(store.claim_idempotency("k1", "x", "fp", 10).await.unwrap(), IdempotencyClaim::Claimed);
+    assert_eq!(
+        store.claim_idempotency("k1", "x", "fp", 10).await.unwrap(),
+        IdempotencyClaim::Claimed
+    );
     match store.claim_idempotency("k1", "x", "fp", 11).await.unwrap() {
         IdempotencyClaim::Existing(row) => assert_eq!(row.status, None),
         other => panic!("{other:?}"),
     }
-    store.complete_idempotency("k1", "x", 201, "application/json", b"{}").await.unwrap();
+    store
+        .complete_idempotency("k1", "x", 201, "application/json", b"{}")
+        .await
+        .unwrap();
     match store.claim_idempotency("k1", "x", "fp", 12).await.unwrap() {
         IdempotencyClaim::Existing(row) => {
             assert_eq!((row.status, row.body), (Some(201), Some(b"{}".to_vec())))
@@ -224,13 +339,19 @@ async fn contract(url: &str) {
         other => panic!("{other:?}"),
     }
     store.release_idempotency("k1", "x").await.unwrap();
-    assert_eq!(store.claim_idempotency("k1", "x", "fp", 13).await.unwrap(), IdempotencyClaim::Claimed);
+    assert_eq!(
+        store.claim_idempotency("k1", "x", "fp", 13).await.unwrap(),
+        IdempotencyClaim::Claimed
+    );
     assert_eq!(store.prune_idempotency(100).await.unwrap(), 1);
 
     // Erasure: everything of the subject, in one transaction.
     let erased = store.erase_subject("bob").await.unwrap();
     assert_eq!((erased.models, erased.jobs), (1, 1));
-    assert!(matches!(store.erase_subject("bob").await, Err(StoreError::NotFound)));
+    assert!(matches!(
+        store.erase_subject("bob").await,
+        Err(StoreError::NotFound)
+    ));
     let erased = store.erase_subject("alice").await.unwrap();
     assert_eq!((erased.samples, erased.models), (1, 2));
     assert!(store.sample_blobs("alice").await.unwrap().is_empty());
@@ -255,15 +376,25 @@ async fn claims_are_exclusive(url: &str) {
     let store = Store::connect(url).await.expect("connect");
     store.migrate().await.unwrap();
     for i in 0..20 {
-        store.insert_subject(&subject(&format!("s{i:02}"))).await.unwrap();
-        store.insert_job(&job(&format!("j{i:02}"), &format!("s{i:02}"), i)).await.unwrap();
+        store
+            .insert_subject(&subject(&format!("s{i:02}")))
+            .await
+            .unwrap();
+        store
+            .insert_job(&job(&format!("j{i:02}"), &format!("s{i:02}"), i))
+            .await
+            .unwrap();
     }
     let mut tasks = Vec::new();
     for r in 0..4 {
         let store = store.clone();
         tasks.push(tokio::spawn(async move {
             let mut got = Vec::new();
-            while let Some(job) = store.claim_job(&format!("r{r}"), 50, 1_000_000, 3).await.unwrap() {
+            while let Some(job) = store
+                .claim_job(&format!("r{r}"), 50, 1_000_000, 3)
+                .await
+                .unwrap()
+            {
                 got.push(job.id);
             }
             got

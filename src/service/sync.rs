@@ -19,7 +19,9 @@ use tokio::task::JoinHandle;
 impl Service {
     /// Starts following changes; returns the background tasks. The listener is connected before
     /// this returns, so a registry loaded afterwards misses nothing.
-    pub(super) async fn follow_changes(self: &Arc<Self>) -> Result<Vec<JoinHandle<()>>, ServiceError> {
+    pub(super) async fn follow_changes(
+        self: &Arc<Self>,
+    ) -> Result<Vec<JoinHandle<()>>, ServiceError> {
         let mut tasks = Vec::new();
         if self.store().backend() == Backend::Postgres {
             let mut listener = sqlx::postgres::PgListener::connect(&self.config().database_url)
@@ -42,7 +44,9 @@ impl Service {
                         // The connection was lost (and is re-made on the next call):
                         // notifications may have been missed.
                         Ok(None) => {
-                            tracing::warn!("change listener reconnecting; reconciling the registry");
+                            tracing::warn!(
+                                "change listener reconnecting; reconciling the registry"
+                            );
                             if let Err(error) = service.reconcile_registry().await {
                                 tracing::error!(%error, "registry reconciliation failed");
                             }
@@ -99,7 +103,8 @@ impl Service {
     /// Compares every `(subject, active version)` in the database with the registry and refreshes
     /// the subjects that differ; returns how many did.
     pub async fn reconcile_registry(&self) -> Result<usize, ServiceError> {
-        let stored: HashMap<String, i64> = self.store().active_versions().await?.into_iter().collect();
+        let stored: HashMap<String, i64> =
+            self.store().active_versions().await?.into_iter().collect();
         let snapshot = self.registry().snapshot();
         let mut stale: Vec<String> = snapshot
             .iter()

@@ -149,7 +149,10 @@ impl Store {
     }
 
     /// Who holds a job and until when (for operators and tests).
-    pub async fn job_lease(&self, id: &str) -> Result<(Option<String>, Option<i64>, i64), StoreError> {
+    pub async fn job_lease(
+        &self,
+        id: &str,
+    ) -> Result<(Option<String>, Option<i64>, i64), StoreError> {
         let row = sqlx::query("SELECT owner, lease_until, attempts FROM jobs WHERE id = $1")
             .bind(id)
             .fetch_optional(self.pool())

@@ -93,7 +93,8 @@ pub fn walks(ss: &str, trials: &[&str]) -> reqwest::multipart::Form {
     for tt in trials {
         form = form.part(
             "amc",
-            Part::bytes(cmu(&format!("{ss}/{ss}_{tt}.amc.gz"))).file_name(format!("{ss}_{tt}.amc.gz")),
+            Part::bytes(cmu(&format!("{ss}/{ss}_{tt}.amc.gz")))
+                .file_name(format!("{ss}_{tt}.amc.gz")),
         );
     }
     form
