@@ -389,6 +389,25 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .await
         .expect("send");
     problem(other, 422, "idempotency-key-reused").await;
+    // Erasure also forgets the stored answer that repeated the subject: the key is free again and
+    // the same call creates the subject anew instead of replaying the erased one.
+    let erased = http
+        .delete(server.url("/v1/subjects/idem"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("send");
+    assert_eq!(erased.status(), 200);
+    let after = http
+        .post(server.url("/v1/subjects"))
+        .bearer_auth(ADMIN_KEY)
+        .header("idempotency-key", "k-1")
+        .json(&body)
+        .send()
+        .await
+        .expect("send");
+    assert_eq!(after.status(), 201);
+    assert!(after.headers().get("idempotent-replayed").is_none());
 
     // Samples: AMC only without a stored skeleton is refused.
     let no_skeleton = http

@@ -175,6 +175,28 @@ impl Store {
             tx.rollback().await?;
             return Err(StoreError::NotFound);
         }
+        // Stored idempotent answers may repeat the subject (its id, display name, consent): drop
+        // every one that names it. The table holds at most a day of creating calls.
+        let quoted = serde_json::to_string(id).unwrap_or_default();
+        let answers =
+            sqlx::query("SELECT scope, idem_key, body FROM idempotency WHERE body IS NOT NULL")
+                .fetch_all(&mut *tx)
+                .await?;
+        for row in answers {
+            let body: Vec<u8> = row.try_get("body")?;
+            let names_subject = body
+                .windows(quoted.len().max(1))
+                .any(|window| window == quoted.as_bytes());
+            if names_subject {
+                let scope: String = row.try_get("scope")?;
+                let key: String = row.try_get("idem_key")?;
+                sqlx::query("DELETE FROM idempotency WHERE scope = $1 AND idem_key = $2")
+                    .bind(scope)
+                    .bind(key)
+                    .execute(&mut *tx)
+                    .await?;
+            }
+        }
         self.announce(&mut tx, id).await?;
         tx.commit().await?;
         Ok(Erasure {
