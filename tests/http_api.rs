@@ -208,23 +208,21 @@ async fn framework_errors_are_problems() {
         .expect("send");
     assert!(not_allowed.headers().contains_key("allow"));
     problem(not_allowed, 405, "method-not-allowed").await;
-    let huge = http
-        .post(server.url("/v1/identify"))
-        .bearer_auth(ADMIN_KEY)
-        .header("content-type", "multipart/form-data; boundary=x")
-        .body(vec![b'a'; 2 << 20])
-        .send()
-        .await
-        .expect("send");
+    let huge = oversized(
+        &http,
+        &server.url("/v1/identify"),
+        "multipart/form-data; boundary=x",
+        2 << 20,
+    )
+    .await;
     problem(huge, 413, "payload-too-large").await;
-    let json_huge = http
-        .post(server.url("/v1/subjects"))
-        .bearer_auth(ADMIN_KEY)
-        .header("content-type", "application/json")
-        .body(vec![b' '; 200 << 10])
-        .send()
-        .await
-        .expect("send");
+    let json_huge = oversized(
+        &http,
+        &server.url("/v1/subjects"),
+        "application/json",
+        200 << 10,
+    )
+    .await;
     problem(json_huge, 413, "payload-too-large").await;
     let wrong_type = http
         .post(server.url("/v1/subjects"))
@@ -638,4 +636,30 @@ async fn rate_limit_answers_429_with_retry_after() {
     let body = problem(response, 429, "rate-limited").await;
     assert_eq!(body["retry_after_s"], retry);
     server.stop();
+}
+
+/// Sends an over-limit body. The server answers 413 from the headers and closes the connection,
+/// which can race with the client still writing; such a transport error is retried (the answer that
+/// does arrive must still be checked by the caller).
+async fn oversized(
+    http: &reqwest::Client,
+    url: &str,
+    content_type: &str,
+    bytes: usize,
+) -> reqwest::Response {
+    let mut last_error = None;
+    for _ in 0..5 {
+        match http
+            .post(url)
+            .bearer_auth(ADMIN_KEY)
+            .header("content-type", content_type)
+            .body(vec![b' '; bytes])
+            .send()
+            .await
+        {
+            Ok(response) => return response,
+            Err(error) => last_error = Some(error),
+        }
+    }
+    panic!("no answer to an oversized body: {last_error:?}");
 }
