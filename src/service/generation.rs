@@ -100,14 +100,7 @@ impl Service {
         if !(1..=50).contains(&request.cycles) {
             return Err(ServiceError::invalid("cycles", "must be between 1 and 50"));
         }
-        let subject = self
-            .store()
-            .subject(subject_id)
-            .await
-            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
-        let registered = self.registry().get(&subject.id).ok_or_else(|| {
-            ServiceError::NotReady(format!("subject `{subject_id}` has no trained model yet"))
-        })?;
+        let registered = self.active_model(subject_id).await?;
         let asf = self
             .store()
             .subject_skeleton(subject_id)

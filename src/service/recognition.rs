@@ -175,6 +175,21 @@ impl Service {
         })
     }
 
+    /// The active model of an existing subject: 404 for an unknown subject, 409 before training.
+    pub(super) async fn active_model(
+        &self,
+        subject_id: &str,
+    ) -> Result<std::sync::Arc<super::RegisteredModel>, ServiceError> {
+        let subject = self
+            .store()
+            .subject(subject_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        self.registry().get(&subject.id).ok_or_else(|| {
+            ServiceError::NotReady(format!("subject `{subject_id}` has no trained model yet"))
+        })
+    }
+
     /// Is this walk `subject_id`'s?
     pub async fn verify(
         &self,
@@ -185,14 +200,7 @@ impl Service {
     ) -> Result<VerifyOutcome, ServiceError> {
         who.require(Scope::Identify)?;
         let options = options(&request)?;
-        let subject = self
-            .store()
-            .subject(subject_id)
-            .await
-            .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
-        let registered = self.registry().get(&subject.id).ok_or_else(|| {
-            ServiceError::NotReady(format!("subject `{subject_id}` has no trained model yet"))
-        })?;
+        let registered = self.active_model(subject_id).await?;
         let asf = match request.asf {
             Some(asf) => asf,
             None => self
