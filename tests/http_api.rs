@@ -212,7 +212,7 @@ async fn framework_errors_are_problems() {
         &http,
         &server.url("/v1/identify"),
         "multipart/form-data; boundary=x",
-        2 << 20,
+        (1 << 20) + 1024,
     )
     .await;
     problem(huge, 413, "payload-too-large").await;

@@ -176,9 +176,12 @@ pub fn walk_form(asf: Option<Vec<u8>>, amcs: Vec<(String, Vec<u8>)>) -> Form {
 }
 
 /// A client that sends `key` as a bearer token.
+/// A client that opens a connection per request, so a connection the server closed after refusing
+/// a request (413 before reading the body) is never reused.
 pub fn client() -> reqwest::Client {
     reqwest::Client::builder()
         .timeout(std::time::Duration::from_secs(120))
+        .pool_max_idle_per_host(0)
         .build()
         .expect("client")
 }
