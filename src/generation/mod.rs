@@ -6,6 +6,7 @@
 
 mod body;
 mod durations;
+mod encode;
 mod error;
 mod footskate;
 mod generate;
@@ -21,6 +22,7 @@ mod style;
 
 pub use body::{Leg, Legs};
 pub use durations::DurationModel;
+pub use encode::{WalkEncoding, write_walk};
 pub use error::GenerationError;
 pub use footskate::clean_footskate;
 pub use generate::{GenerateOptions, GeneratedWalk, GenerationInput, Method, generate};
