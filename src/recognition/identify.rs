@@ -156,15 +156,7 @@ pub fn score_gallery(
     {
         return Err(error);
     }
-    candidates.sort_by(|a, b| {
-        b.score
-            .total_cmp(&a.score)
-            .then_with(|| {
-                b.log_likelihood_per_frame
-                    .total_cmp(&a.log_likelihood_per_frame)
-            })
-            .then_with(|| a.subject.cmp(&b.subject))
-    });
+    rank(&mut candidates);
     Ok(candidates)
 }
 
@@ -176,11 +168,34 @@ pub fn identify(
     options: &IdentifyOptions,
 ) -> Result<Identification, ModelError> {
     let quality = assess_quality(skeleton, motion, &options.quality);
-    let mut candidates = if gallery.is_empty() {
+    let candidates = if gallery.is_empty() {
         Vec::new()
     } else {
         score_gallery(gallery, motion)?
     };
+    Ok(decide(candidates, quality, options))
+}
+
+/// Orders candidates best first (by score, then per-frame log-likelihood, then subject id).
+pub fn rank(candidates: &mut [Candidate]) {
+    candidates.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then_with(|| {
+                b.log_likelihood_per_frame
+                    .total_cmp(&a.log_likelihood_per_frame)
+            })
+            .then_with(|| a.subject.cmp(&b.subject))
+    });
+}
+
+/// The decision on ranked candidates (best first): match when the probe passed the quality gate
+/// and the top score reaches the threshold; keeps the `top_k` best.
+pub fn decide(
+    mut candidates: Vec<Candidate>,
+    quality: Quality,
+    options: &IdentifyOptions,
+) -> Identification {
     let (decision, subject, reason) = match candidates.first() {
         None => (Decision::Unknown, None, Some(UnknownReason::EmptyGallery)),
         Some(_) if !quality.passed => (Decision::Unknown, None, Some(UnknownReason::Quality)),
@@ -190,14 +205,14 @@ pub fn identify(
         Some(_) => (Decision::Unknown, None, Some(UnknownReason::BelowThreshold)),
     };
     candidates.truncate(options.top_k.max(1));
-    Ok(Identification {
+    Identification {
         decision,
         subject,
         reason,
         threshold: options.threshold,
         candidates,
         quality,
-    })
+    }
 }
 
 /// Is this walk the claimed subject's?

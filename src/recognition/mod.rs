@@ -1,12 +1,16 @@
 //! Identification: scoring walks against enrolled models, deciding match or unknown, baselines.
 
+mod compact;
 mod dtw;
 mod identify;
 mod quality;
+mod screen;
 
+pub use compact::{CompactError, CompactModel, MAX_COMPACT_STATES};
 pub use dtw::dtw_distance;
 pub use identify::{
     Candidate, DEFAULT_THRESHOLD, Decision, Identification, IdentifyOptions, UnknownReason,
-    Verification, identify, score_gallery, verify,
+    Verification, decide, identify, rank, score_gallery, verify,
 };
 pub use quality::{Quality, QualityOptions, assess_quality};
+pub use screen::{Probe, Screened, screen_scores, shortlist};

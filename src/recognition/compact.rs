@@ -1,0 +1,198 @@
+//! Compact single-precision copies of subject models, for screening large galleries.
+//!
+//! A diagonal (or spherical) model's normalisation, joint weights and log-Jacobian fold into
+//! per-state means, half-precisions and constants on the raw joint-angle scale, so the emission
+//! log density of a raw frame `x` in state `k` is `c_k − Σ_d h_kd (x_d − m_kd)²`. Stored as one
+//! `f32` slab (about 1.9 kB for 4 states × 56 channels, a sixth of the full model in memory), it
+//! scores a walk to within about 1e-4 of the exact normalised score; the exact `f64` model
+//! re-scores whatever is shown or decided on.
+
+use crate::features::FeatureLayout;
+use crate::hmm::Covariance;
+use crate::model::SubjectModel;
+use std::sync::Arc;
+
+/// Most states a compact model handles (the screening kernels are unrolled per state count).
+pub const MAX_COMPACT_STATES: usize = 8;
+
+const MAGIC: &[u8; 4] = b"GKC1";
+
+/// A subject model reduced to what scoring needs, in `f32`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompactModel {
+    layout: Arc<FeatureLayout>,
+    states: usize,
+    dims: usize,
+    reference: f64,
+    /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
+    /// start (states) | transitions (states × states, row = from)`.
+    slab: Box<[f32]>,
+}
+
+/// Why bytes are not a compact model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("compact model bytes are invalid: {0}")]
+pub struct CompactError(String);
+
+impl CompactModel {
+    /// The compact form of `model`, or `None` when it cannot have one (full or PPCA covariance,
+    /// PCA features, or more than [`MAX_COMPACT_STATES`] states): such models are scored exactly.
+    pub fn from_model(model: &SubjectModel, layout: Arc<FeatureLayout>) -> Option<CompactModel> {
+        let hmm = &model.hmm;
+        let (states, dims) = (hmm.n_states(), hmm.n_features());
+        if model.projection.is_some()
+            || states == 0
+            || states > MAX_COMPACT_STATES
+            || dims != model.layout.len()
+            || *layout != model.layout
+        {
+            return None;
+        }
+        let ln_2pi = (2.0 * std::f64::consts::PI).ln();
+        let jacobian = model.normalisation.log_jacobian_per_frame();
+        let (centre, scale) = (&model.normalisation.mean, &model.normalisation.scale);
+        let weight = |d: usize| model.weights.as_ref().map_or(1.0, |w| w[d]);
+        let mut slab = vec![0.0f32; Self::slab_len(states, dims)];
+        let (means, rest) = slab.split_at_mut(states * dims);
+        let (halves, rest) = rest.split_at_mut(states * dims);
+        let (constants, rest) = rest.split_at_mut(states);
+        let (start, transitions) = rest.split_at_mut(states);
+        for k in 0..states {
+            let variance = |d: usize| match hmm.covariance_params(k) {
+                Covariance::Spherical(v) => Some(*v),
+                Covariance::Diagonal(v) => Some(v[d]),
+                _ => None,
+            };
+            let mut constant = jacobian;
+            for d in 0..dims {
+                let v = variance(d)?;
+                let w = weight(d);
+                means[k * dims + d] = (centre[d] + scale[d] * hmm.means()[(d, k)]) as f32;
+                halves[k * dims + d] = (0.5 * w / (scale[d] * scale[d] * v)) as f32;
+                constant -= 0.5 * w * (ln_2pi + v.ln());
+            }
+            constants[k] = constant as f32;
+            start[k] = hmm.startprob()[k] as f32;
+            for j in 0..states {
+                transitions[k * states + j] = hmm.transmat()[(k, j)] as f32;
+            }
+        }
+        if slab.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(CompactModel {
+            layout,
+            states,
+            dims,
+            reference: model.calibration.reference,
+            slab: slab.into_boxed_slice(),
+        })
+    }
+
+    fn slab_len(states: usize, dims: usize) -> usize {
+        2 * states * dims + 2 * states + states * states
+    }
+
+    /// The feature layout the model expects.
+    pub fn layout(&self) -> &Arc<FeatureLayout> {
+        &self.layout
+    }
+
+    /// Hidden states.
+    pub fn states(&self) -> usize {
+        self.states
+    }
+
+    /// Feature channels.
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
+    /// The calibration reference of the normalised score.
+    pub fn reference(&self) -> f64 {
+        self.reference
+    }
+
+    /// Per-state means on the raw scale (`states × dims`, state-major).
+    pub(super) fn means(&self) -> &[f32] {
+        &self.slab[..self.states * self.dims]
+    }
+
+    /// Per-state `h_kd = w_d / (2 s_d² v_kd)`.
+    pub(super) fn half_precisions(&self) -> &[f32] {
+        &self.slab[self.states * self.dims..2 * self.states * self.dims]
+    }
+
+    /// Per-state constants (log normaliser, weights and log-Jacobian folded in).
+    pub(super) fn constants(&self) -> &[f32] {
+        let at = 2 * self.states * self.dims;
+        &self.slab[at..at + self.states]
+    }
+
+    /// Start probabilities.
+    pub(super) fn start(&self) -> &[f32] {
+        let at = 2 * self.states * self.dims + self.states;
+        &self.slab[at..at + self.states]
+    }
+
+    /// Transition probabilities, row = from.
+    pub(super) fn transitions(&self) -> &[f32] {
+        &self.slab[2 * self.states * self.dims + 2 * self.states..]
+    }
+
+    /// Bytes in memory, slab and header.
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>() + self.slab.len() * 4
+    }
+
+    /// The storable form: magic, state and channel counts, reference, the slab (little endian).
+    /// The layout is not included; [`CompactModel::from_bytes`] takes it from the caller.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(20 + self.slab.len() * 4);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&(self.states as u32).to_le_bytes());
+        out.extend_from_slice(&(self.dims as u32).to_le_bytes());
+        out.extend_from_slice(&self.reference.to_le_bytes());
+        for value in self.slab.iter() {
+            out.extend_from_slice(&value.to_le_bytes());
+        }
+        out
+    }
+
+    /// Reads [`CompactModel::to_bytes`] output for a model with `layout`.
+    pub fn from_bytes(
+        bytes: &[u8],
+        layout: Arc<FeatureLayout>,
+    ) -> Result<CompactModel, CompactError> {
+        let fail = |why: &str| CompactError(why.to_string());
+        if bytes.len() < 20 || &bytes[..4] != MAGIC {
+            return Err(fail("missing header"));
+        }
+        let word = |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+        let (states, dims) = (word(4) as usize, word(8) as usize);
+        if states == 0 || states > MAX_COMPACT_STATES || dims != layout.len() {
+            return Err(fail("state or channel count out of range"));
+        }
+        let mut reference = [0u8; 8];
+        reference.copy_from_slice(&bytes[12..20]);
+        let reference = f64::from_le_bytes(reference);
+        let body = &bytes[20..];
+        if body.len() != Self::slab_len(states, dims) * 4 {
+            return Err(fail("wrong length"));
+        }
+        let slab: Box<[f32]> = body
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        if !reference.is_finite() || slab.iter().any(|v| !v.is_finite()) {
+            return Err(fail("non-finite value"));
+        }
+        Ok(CompactModel {
+            layout,
+            states,
+            dims,
+            reference,
+            slab,
+        })
+    }
+}

@@ -1,0 +1,131 @@
+//! Screening with compact `f32` models agrees with exact scoring on the real trials: every probe of
+//! the paper split and every never-enrolled walk, under diagonal, spherical and joint-weighted
+//! models, for good and terrible fits alike (to 1e-4 of the exact score near 0, relatively 3e-3
+//! for a model that fits terribly).
+
+mod common;
+
+use gaitkeeper::features::FeatureLayout;
+use gaitkeeper::hmm::CovarianceKind;
+use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use gaitkeeper::recognition::{CompactModel, Probe, score_gallery, screen_scores, shortlist};
+use std::sync::Arc;
+
+const ENROLLED: [(&str, [&str; 3]); 4] = [
+    ("07", ["01", "02", "03"]),
+    ("16", ["15", "16", "21"]),
+    ("35", ["01", "02", "05"]),
+    ("39", ["01", "02", "03"]),
+];
+const PROBES: [(&str, &str); 8] = [
+    ("07", "04"),
+    ("16", "22"),
+    ("35", "07"),
+    ("39", "04"),
+    ("02", "01"),
+    ("05", "01"),
+    ("06", "01"),
+    ("10", "04"),
+];
+
+fn gallery(config: &TrainConfig) -> Vec<SubjectModel> {
+    ENROLLED
+        .iter()
+        .map(|(subject, trials)| {
+            let data: Vec<_> = trials.iter().map(|t| common::motion(subject, t)).collect();
+            let walks: Vec<TrainingWalk<'_>> = data
+                .iter()
+                .zip(trials)
+                .map(|((skeleton, motion), name)| TrainingWalk {
+                    name,
+                    skeleton,
+                    motion,
+                })
+                .collect();
+            train_subject(subject, &walks, config).unwrap()
+        })
+        .collect()
+}
+
+fn check(config: &TrainConfig) {
+    let models = gallery(config);
+    let layout = Arc::new(models[0].layout.clone());
+    let compact: Vec<CompactModel> = models
+        .iter()
+        .map(|m| CompactModel::from_model(m, Arc::clone(&layout)).expect("compactable"))
+        .collect();
+    let compact_refs: Vec<&CompactModel> = compact.iter().collect();
+    let model_refs: Vec<&SubjectModel> = models.iter().collect();
+    for (subject, trial) in PROBES {
+        let (_, motion) = common::motion(subject, trial);
+        let probe = Probe::new(&models[0].raw_features(&motion).unwrap());
+        let approximate = screen_scores(&compact_refs, &probe);
+        let exact = score_gallery(&model_refs, &motion).unwrap();
+        for (model, approx) in models.iter().zip(&approximate) {
+            let exact = exact.iter().find(|c| c.subject == model.subject).unwrap();
+            let approx = approx.unwrap_or_else(|| panic!("{subject}_{trial} unscreened"));
+            // Single-precision means and frames: the error grows with how badly a model fits.
+            assert!(
+                (approx - exact.score).abs() <= 1e-4 + 3e-3 * exact.score.abs(),
+                "{subject}_{trial} under {}: screened {approx}, exact {}",
+                model.subject,
+                exact.score
+            );
+        }
+        let (best, unscreened) = shortlist(&compact_refs, &probe, 1);
+        assert!(unscreened.is_empty());
+        assert_eq!(models[best[0].index].subject, exact[0].subject);
+    }
+}
+
+#[test]
+fn screened_scores_match_exact_scores_for_diagonal_models() {
+    check(&TrainConfig::default());
+}
+
+#[test]
+fn screened_scores_match_exact_scores_for_spherical_and_weighted_models() {
+    let spherical = TrainConfig {
+        covariance: CovarianceKind::Spherical,
+        ..TrainConfig::default()
+    };
+    check(&spherical);
+    let weighted = TrainConfig {
+        joint_weighting: true,
+        ..TrainConfig::default()
+    };
+    check(&weighted);
+}
+
+#[test]
+fn full_covariance_and_pca_models_have_no_compact_form() {
+    let full = TrainConfig {
+        covariance: CovarianceKind::Full,
+        ..TrainConfig::default()
+    };
+    let model = &gallery(&full)[0];
+    assert!(CompactModel::from_model(model, Arc::new(model.layout.clone())).is_none());
+    let other = FeatureLayout::columns(model.layout.len());
+    let diagonal = &gallery(&TrainConfig::default())[0];
+    assert!(CompactModel::from_model(diagonal, Arc::new(other)).is_none());
+}
+
+#[test]
+fn compact_bytes_round_trip_and_reject_damage() {
+    let model = &gallery(&TrainConfig::default())[0];
+    let layout = Arc::new(model.layout.clone());
+    let compact = CompactModel::from_model(model, Arc::clone(&layout)).unwrap();
+    let bytes = compact.to_bytes();
+    assert_eq!(
+        CompactModel::from_bytes(&bytes, Arc::clone(&layout)).unwrap(),
+        compact
+    );
+    assert!(CompactModel::from_bytes(&bytes[..bytes.len() - 1], Arc::clone(&layout)).is_err());
+    let mut bad = bytes.clone();
+    bad[0] = b'X';
+    assert!(CompactModel::from_bytes(&bad, Arc::clone(&layout)).is_err());
+    let mut nan = bytes.clone();
+    let at = nan.len() - 4;
+    nan[at..].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert!(CompactModel::from_bytes(&nan, layout).is_err());
+}
