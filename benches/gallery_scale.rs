@@ -24,9 +24,11 @@ const TOP_K: usize = 5;
 const SHORTLIST: usize = TOP_K + 16;
 
 fn load(subject: &str, trial: &str) -> (gaitkeeper::mocap::Skeleton, gaitkeeper::mocap::Motion) {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/cmu/subjects").join(subject);
-    let skeleton = read_asf_file(&dir.join(format!("{subject}.asf")), &ReadOptions::default())
-        .expect("asf");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/cmu/subjects")
+        .join(subject);
+    let skeleton =
+        read_asf_file(&dir.join(format!("{subject}.asf")), &ReadOptions::default()).expect("asf");
     let motion = read_amc_file(
         &dir.join(format!("{subject}_{trial}.amc.gz")),
         &skeleton,
@@ -37,20 +39,29 @@ fn load(subject: &str, trial: &str) -> (gaitkeeper::mocap::Skeleton, gaitkeeper:
 }
 
 fn real_models() -> Vec<SubjectModel> {
-    [("07", ["01", "02", "03"]), ("16", ["15", "16", "21"]), ("35", ["01", "02", "05"]), ("39", ["01", "02", "03"])]
-        .iter()
-        .map(|(subject, trials)| {
-            let data: Vec<_> = trials.iter().map(|t| load(subject, t)).collect();
-            let walks: Vec<TrainingWalk<'_>> = data
-                .iter()
-                .zip(trials)
-                .map(|((skeleton, motion), name)| TrainingWalk { name, skeleton, motion })
-                .collect();
-            let mut model = train_subject(subject, &walks, &TrainConfig::default()).expect("train");
-            model.style = None;
-            model
-        })
-        .collect()
+    [
+        ("07", ["01", "02", "03"]),
+        ("16", ["15", "16", "21"]),
+        ("35", ["01", "02", "05"]),
+        ("39", ["01", "02", "03"]),
+    ]
+    .iter()
+    .map(|(subject, trials)| {
+        let data: Vec<_> = trials.iter().map(|t| load(subject, t)).collect();
+        let walks: Vec<TrainingWalk<'_>> = data
+            .iter()
+            .zip(trials)
+            .map(|((skeleton, motion), name)| TrainingWalk {
+                name,
+                skeleton,
+                motion,
+            })
+            .collect();
+        let mut model = train_subject(subject, &walks, &TrainConfig::default()).expect("train");
+        model.style = None;
+        model
+    })
+    .collect()
 }
 
 /// Synthetic subject `index` around one of the real models (deterministic).
@@ -87,23 +98,33 @@ fn main() {
         .unwrap_or_else(|| vec![1_000, 10_000, 100_000]);
     let started = Instant::now();
     let real = real_models();
-    println!("trained 4 real models in {:.1} s", started.elapsed().as_secs_f64());
+    println!(
+        "trained 4 real models in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     let layout = Arc::new(real[0].layout.clone());
     let (probe_skeleton, probe_motion) = load("39", "04");
     let _ = &probe_skeleton;
-    println!("| subjects | build s | compact MiB | RSS MiB | identify p50 ms | p99 ms | screen ms | exact ms | same top-{TOP_K} |");
+    println!(
+        "| subjects | build s | compact MiB | RSS MiB | identify p50 ms | p99 ms | screen ms | exact ms | same top-{TOP_K} |"
+    );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for &size in &sizes {
         let rss_before = rss_mib();
         let build = Instant::now();
         let compact: Vec<CompactModel> = (0..size)
             .map(|i| {
-                let model = if i < real.len() { real[i].clone() } else { synthetic(&real, i) };
+                let model = if i < real.len() {
+                    real[i].clone()
+                } else {
+                    synthetic(&real, i)
+                };
                 CompactModel::from_model(&model, Arc::clone(&layout)).expect("diagonal model")
             })
             .collect();
         let build_s = build.elapsed().as_secs_f64();
-        let compact_mib = compact.iter().map(|c| c.memory_bytes()).sum::<usize>() as f64 / 1048576.0;
+        let compact_mib =
+            compact.iter().map(|c| c.memory_bytes()).sum::<usize>() as f64 / 1048576.0;
         let rss = rss_mib() - rss_before;
         let refs: Vec<&CompactModel> = compact.iter().collect();
         let runs = if size >= 100_000 { 15 } else { 40 };
@@ -120,7 +141,13 @@ fn main() {
             let t1 = Instant::now();
             let models: Vec<SubjectModel> = short
                 .iter()
-                .map(|s| if s.index < real.len() { real[s.index].clone() } else { synthetic(&real, s.index) })
+                .map(|s| {
+                    if s.index < real.len() {
+                        real[s.index].clone()
+                    } else {
+                        synthetic(&real, s.index)
+                    }
+                })
                 .collect();
             let model_refs: Vec<&SubjectModel> = models.iter().collect();
             let mut ranked = score_gallery(&model_refs, &probe_motion).expect("score");
@@ -136,7 +163,13 @@ fn main() {
             let mut best: Vec<(f64, String)> = Vec::new();
             for start in (0..size).step_by(4096) {
                 let models: Vec<SubjectModel> = (start..(start + 4096).min(size))
-                    .map(|i| if i < real.len() { real[i].clone() } else { synthetic(&real, i) })
+                    .map(|i| {
+                        if i < real.len() {
+                            real[i].clone()
+                        } else {
+                            synthetic(&real, i)
+                        }
+                    })
                     .collect();
                 let model_refs: Vec<&SubjectModel> = models.iter().collect();
                 for c in score_gallery(&model_refs, &probe_motion).expect("score") {
@@ -160,7 +193,12 @@ fn main() {
             if same { "yes" } else { "NO" }
         );
         if !same {
-            println!("  shortlist top: {:?}\n  exhaustive top: {exhaustive_top:?}", last.iter().map(|c| (&c.subject, c.score)).collect::<Vec<_>>());
+            println!(
+                "  shortlist top: {:?}\n  exhaustive top: {exhaustive_top:?}",
+                last.iter()
+                    .map(|c| (&c.subject, c.score))
+                    .collect::<Vec<_>>()
+            );
         }
         drop(refs);
         drop(compact);

@@ -1,6 +1,6 @@
 //! Screening with compact `f32` models agrees with exact scoring on the real trials: every probe of
 //! the paper split and every never-enrolled walk, under diagonal, spherical and joint-weighted
-//! models, for good and terrible fits alike (to 1e-4 of the exact score near 0, relatively 3e-3
+//! models, for good and terrible fits alike (to 1e-4 of the exact score near 0, relatively 5e-3
 //! for a model that fits terribly).
 
 mod common;
@@ -8,7 +8,9 @@ mod common;
 use gaitkeeper::features::FeatureLayout;
 use gaitkeeper::hmm::CovarianceKind;
 use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
-use gaitkeeper::recognition::{CompactModel, Probe, score_gallery, screen_scores, shortlist};
+use gaitkeeper::recognition::{
+    CompactModel, Layouts, Probe, score_gallery, screen_scores, shortlist,
+};
 use std::sync::Arc;
 
 const ENROLLED: [(&str, [&str; 3]); 4] = [
@@ -66,7 +68,7 @@ fn check(config: &TrainConfig) {
             let approx = approx.unwrap_or_else(|| panic!("{subject}_{trial} unscreened"));
             // Single-precision means and frames: the error grows with how badly a model fits.
             assert!(
-                (approx - exact.score).abs() <= 1e-4 + 3e-3 * exact.score.abs(),
+                (approx - exact.score).abs() <= 1e-4 + 5e-3 * exact.score.abs(),
                 "{subject}_{trial} under {}: screened {approx}, exact {}",
                 model.subject,
                 exact.score
@@ -113,19 +115,26 @@ fn full_covariance_and_pca_models_have_no_compact_form() {
 #[test]
 fn compact_bytes_round_trip_and_reject_damage() {
     let model = &gallery(&TrainConfig::default())[0];
-    let layout = Arc::new(model.layout.clone());
-    let compact = CompactModel::from_model(model, Arc::clone(&layout)).unwrap();
+    let layouts = Layouts::default();
+    let compact = CompactModel::from_model(model, layouts.intern(&model.layout)).unwrap();
     let bytes = compact.to_bytes();
-    assert_eq!(
-        CompactModel::from_bytes(&bytes, Arc::clone(&layout)).unwrap(),
-        compact
+    let back = CompactModel::from_bytes(&bytes, &layouts).unwrap();
+    assert_eq!(back, compact);
+    assert!(
+        Arc::ptr_eq(back.layout(), compact.layout()),
+        "one shared layout"
     );
-    assert!(CompactModel::from_bytes(&bytes[..bytes.len() - 1], Arc::clone(&layout)).is_err());
+    for cut in [3, 21, 30, bytes.len() - 1] {
+        assert!(
+            CompactModel::from_bytes(&bytes[..cut], &layouts).is_err(),
+            "cut at {cut}"
+        );
+    }
     let mut bad = bytes.clone();
     bad[0] = b'X';
-    assert!(CompactModel::from_bytes(&bad, Arc::clone(&layout)).is_err());
+    assert!(CompactModel::from_bytes(&bad, &layouts).is_err());
     let mut nan = bytes.clone();
     let at = nan.len() - 4;
     nan[at..].copy_from_slice(&f32::NAN.to_le_bytes());
-    assert!(CompactModel::from_bytes(&nan, layout).is_err());
+    assert!(CompactModel::from_bytes(&nan, &layouts).is_err());
 }

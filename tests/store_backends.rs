@@ -5,6 +5,7 @@
 #[path = "support/backends.rs"]
 mod backends;
 
+use futures_util::TryStreamExt;
 use gaitkeeper::store::{
     AuditRow, IdempotencyClaim, JobRow, KeyRow, ModelRow, NewSubject, SampleRow, Store, StoreError,
 };
@@ -28,6 +29,7 @@ fn model(subject_id: &str, json: &str) -> ModelRow {
         sample_ids: "[\"s1\"]".into(),
         model_json: json.into(),
         fit_report_json: "{}".into(),
+        compact: Some(vec![1, 2, 3]),
     }
 }
 
@@ -156,7 +158,23 @@ async fn contract(url: &str) {
         (1, "{\"v\":1}")
     );
     assert_eq!(store.active_model("bob").await.unwrap(), None);
-    assert_eq!(store.active_models().await.unwrap().len(), 1);
+    let scoring: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    assert_eq!(scoring.len(), 1);
+    assert_eq!(
+        (
+            scoring[0].version,
+            scoring[0].compact.as_deref(),
+            scoring[0].model_json.as_deref()
+        ),
+        (1, Some([1u8, 2, 3].as_slice()), None),
+        "the compact form, and no JSON when there is one"
+    );
+    store.set_compact("alice", 2, &[9]).await.unwrap();
+    assert_eq!(
+        store.model("alice", 2).await.unwrap().compact,
+        Some(vec![9])
+    );
+    assert_eq!(active.compact, Some(vec![1, 2, 3]));
     assert_eq!(
         store.active_versions().await.unwrap(),
         vec![("alice".to_string(), 1)]

@@ -67,6 +67,10 @@ pub struct ServeArgs {
     /// Requests that may wait for a CPU thread before 503.
     #[arg(long, env = "GAITKEEPER_CPU_QUEUE", default_value_t = 64)]
     cpu_queue: usize,
+    /// Full models kept in memory for verify, generate and exact re-scoring (the registry itself
+    /// holds compact copies of all of them).
+    #[arg(long, env = "GAITKEEPER_MODEL_CACHE", default_value_t = 1024)]
+    model_cache: usize,
     /// EM restarts when training (fewer is faster).
     #[arg(long, env = "GAITKEEPER_TRAIN_RESTARTS")]
     train_restarts: Option<usize>,
@@ -125,6 +129,7 @@ pub fn run(args: &ServeArgs) -> Result<()> {
         config.rate_per_s = args.rate_per_s;
         config.rate_burst = args.rate_burst;
         config.cpu_queue = args.cpu_queue;
+        config.model_cache = args.model_cache;
         if let Some(workers) = args.cpu_workers {
             config.cpu_workers = workers;
         }

@@ -4,13 +4,15 @@
 //! per-state means, half-precisions and constants on the raw joint-angle scale, so the emission
 //! log density of a raw frame `x` in state `k` is `c_k − Σ_d h_kd (x_d − m_kd)²`. Stored as one
 //! `f32` slab (about 1.9 kB for 4 states × 56 channels, a sixth of the full model in memory), it
-//! scores a walk to within about 1e-4 of the exact normalised score; the exact `f64` model
-//! re-scores whatever is shown or decided on.
+//! scores a walk to within about 1e-4 of the exact normalised score where a model fits (the
+//! error grows to about 0.5 % of the score for a model that fits terribly); the exact `f64`
+//! model re-scores whatever is shown or decided on.
 
 use crate::features::FeatureLayout;
 use crate::hmm::Covariance;
 use crate::model::SubjectModel;
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
 /// Most states a compact model handles (the screening kernels are unrolled per state count).
 pub const MAX_COMPACT_STATES: usize = 8;
@@ -27,6 +29,37 @@ pub struct CompactModel {
     /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
     /// start (states) | transitions (states × states, row = from)`.
     slab: Box<[f32]>,
+}
+
+/// Shared feature layouts: models with equal layouts hold one copy, and bytes are parsed once.
+#[derive(Debug, Default)]
+pub struct Layouts {
+    by_json: Mutex<HashMap<Vec<u8>, Arc<FeatureLayout>>>,
+}
+
+impl Layouts {
+    /// The shared copy of `layout`.
+    pub fn intern(&self, layout: &FeatureLayout) -> Arc<FeatureLayout> {
+        let json = serde_json::to_vec(layout).unwrap_or_default();
+        let mut by_json = self.by_json.lock().unwrap_or_else(|e| e.into_inner());
+        Arc::clone(
+            by_json
+                .entry(json)
+                .or_insert_with(|| Arc::new(layout.clone())),
+        )
+    }
+
+    fn from_json(&self, json: &[u8]) -> Result<Arc<FeatureLayout>, CompactError> {
+        let mut by_json = self.by_json.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(layout) = by_json.get(json) {
+            return Ok(Arc::clone(layout));
+        }
+        let layout: FeatureLayout =
+            serde_json::from_slice(json).map_err(|e| CompactError(format!("layout: {e}")))?;
+        let layout = Arc::new(layout);
+        by_json.insert(json.to_vec(), Arc::clone(&layout));
+        Ok(layout)
+    }
 }
 
 /// Why bytes are not a compact model.
@@ -145,38 +178,49 @@ impl CompactModel {
         std::mem::size_of::<Self>() + self.slab.len() * 4
     }
 
-    /// The storable form: magic, state and channel counts, reference, the slab (little endian).
-    /// The layout is not included; [`CompactModel::from_bytes`] takes it from the caller.
+    /// The storable form: magic, state and channel counts, reference, the layout as JSON
+    /// (length first), then the slab; numbers little endian.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(20 + self.slab.len() * 4);
+        let layout = serde_json::to_vec(&*self.layout).unwrap_or_default();
+        let mut out = Vec::with_capacity(24 + layout.len() + self.slab.len() * 4);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&(self.states as u32).to_le_bytes());
         out.extend_from_slice(&(self.dims as u32).to_le_bytes());
         out.extend_from_slice(&self.reference.to_le_bytes());
+        out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
+        out.extend_from_slice(&layout);
         for value in self.slab.iter() {
             out.extend_from_slice(&value.to_le_bytes());
         }
         out
     }
 
-    /// Reads [`CompactModel::to_bytes`] output for a model with `layout`.
-    pub fn from_bytes(
-        bytes: &[u8],
-        layout: Arc<FeatureLayout>,
-    ) -> Result<CompactModel, CompactError> {
+    /// Reads [`CompactModel::to_bytes`] output, sharing its layout through `layouts`.
+    pub fn from_bytes(bytes: &[u8], layouts: &Layouts) -> Result<CompactModel, CompactError> {
         let fail = |why: &str| CompactError(why.to_string());
-        if bytes.len() < 20 || &bytes[..4] != MAGIC {
+        let word = |at: usize| -> Result<u32, CompactError> {
+            bytes
+                .get(at..at + 4)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .ok_or_else(|| fail("truncated header"))
+        };
+        if bytes.get(..4) != Some(MAGIC.as_slice()) {
             return Err(fail("missing header"));
         }
-        let word = |at: usize| u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
-        let (states, dims) = (word(4) as usize, word(8) as usize);
+        let (states, dims) = (word(4)? as usize, word(8)? as usize);
+        let reference = bytes
+            .get(12..20)
+            .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
+            .ok_or_else(|| fail("truncated header"))?;
+        let layout_len = word(20)? as usize;
+        let layout_json = bytes
+            .get(24..24 + layout_len)
+            .ok_or_else(|| fail("truncated layout"))?;
+        let layout = layouts.from_json(layout_json)?;
         if states == 0 || states > MAX_COMPACT_STATES || dims != layout.len() {
             return Err(fail("state or channel count out of range"));
         }
-        let mut reference = [0u8; 8];
-        reference.copy_from_slice(&bytes[12..20]);
-        let reference = f64::from_le_bytes(reference);
-        let body = &bytes[20..];
+        let body = &bytes[24 + layout_len..];
         if body.len() != Self::slab_len(states, dims) * 4 {
             return Err(fail("wrong length"));
         }

@@ -6,7 +6,7 @@ mod identify;
 mod quality;
 mod screen;
 
-pub use compact::{CompactError, CompactModel, MAX_COMPACT_STATES};
+pub use compact::{CompactError, CompactModel, Layouts, MAX_COMPACT_STATES};
 pub use dtw::dtw_distance;
 pub use identify::{
     Candidate, DEFAULT_THRESHOLD, Decision, Identification, IdentifyOptions, UnknownReason,

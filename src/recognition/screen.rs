@@ -112,7 +112,8 @@ pub fn shortlist(
             None => unscreened.push(index),
         }
     }
-    let order = |a: &Screened, b: &Screened| b.score.total_cmp(&a.score).then(a.index.cmp(&b.index));
+    let order =
+        |a: &Screened, b: &Screened| b.score.total_cmp(&a.score).then(a.index.cmp(&b.index));
     if screened.len() > keep && keep > 0 {
         screened.select_nth_unstable_by(keep - 1, order);
     }
@@ -266,7 +267,8 @@ fn emissions<const K: usize, const FMA: bool>(
             }
         }
         for (k, row) in acc.iter().enumerate() {
-            scratch.log_emissions[k * padded + base..k * padded + base + LANES].copy_from_slice(row);
+            scratch.log_emissions[k * padded + base..k * padded + base + LANES]
+                .copy_from_slice(row);
         }
     }
 }
@@ -397,15 +399,19 @@ mod tests {
         for i in 0..=7000 {
             let x = -700.0 * f64::from(i) / 7000.0;
             let (fast, exact) = (exp_nonpositive::<false>(x), x.exp());
-            assert!((fast - exact).abs() <= 5e-8 * exact, "exp({x}): {fast} vs {exact}");
+            assert!(
+                (fast - exact).abs() <= 5e-8 * exact,
+                "exp({x}): {fast} vs {exact}"
+            );
         }
         assert_eq!(exp_nonpositive::<false>(-800.0), 0.0);
         for i in 0..=4000 {
             let x = 1e-200 * 1.6f64.powi(i % 1000) * (1.0 + f64::from(i) / 4000.0);
             let (fast, exact) = (ln_normal::<false>(x), x.ln());
-            assert!((fast - exact).abs() <= 1e-8 * exact.abs().max(1.0), "ln({x}): {fast} vs {exact}");
+            assert!(
+                (fast - exact).abs() <= 1e-8 * exact.abs().max(1.0),
+                "ln({x}): {fast} vs {exact}"
+            );
         }
     }
 }
-
-

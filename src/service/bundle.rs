@@ -6,7 +6,7 @@
 use super::error::ServiceError;
 use super::subjects::check_subject_id;
 use super::time::{hex, now_ms};
-use super::{Principal, RegisteredModel, Scope, Service};
+use super::{Principal, Scope, Service};
 use crate::model::SubjectModel;
 use crate::store::{ModelRow, NewSubject, StoreError};
 use serde::{Deserialize, Serialize};
@@ -152,6 +152,7 @@ impl Service {
                 pipeline: model.pipeline,
                 sample_ids: model.sample_ids.to_string(),
                 fit_report_json: serde_json::to_string(&parsed.fit_report).unwrap_or_default(),
+                compact: self.compact_bytes(&parsed),
                 model_json: text,
             });
         }
@@ -183,12 +184,7 @@ impl Service {
             other => other?,
         }
         if let Some((version, pipeline, model)) = active {
-            self.registry().upsert(RegisteredModel {
-                subject_id: new.id.clone(),
-                version,
-                pipeline,
-                model,
-            });
+            self.register(&new.id, version, pipeline, model);
         }
         self.audit(
             &who.key_id,

@@ -108,11 +108,11 @@ impl Service {
             })?;
         let skeleton = walks::read_skeleton(&asf, &self.config().walks)?;
         let options = GenerateOptions::new(request.cycles, request.seed, request.method);
-        let model = registered.clone();
+        let model = self.full_model(&registered).await?;
         let walk = self
             .cpu
             .run(move || {
-                let input = model.model.generation_input(&skeleton)?;
+                let input = model.generation_input(&skeleton)?;
                 let walk = generate(input, &options)?;
                 Ok::<_, Box<dyn std::error::Error + Send + Sync>>((walk, skeleton))
             })

@@ -10,6 +10,7 @@ mod generation;
 mod idempotency;
 mod keys;
 mod limits;
+mod model_cache;
 mod positions;
 mod recognition;
 mod registry;
@@ -25,8 +26,9 @@ pub use generation::{GenerateRequest, WalkFormat, WalkStream};
 pub use idempotency::{IdempotencyOutcome, StoredAnswer};
 pub use keys::{KeyInfo, KeyRing, NewKey, Principal, Scope, hash_key};
 pub use limits::{CpuPool, RateLimiter};
+pub use model_cache::ModelCache;
 pub use recognition::{IdentifyRequest, RankedCandidate, Recognition, VerifyOutcome};
-pub use registry::{Gallery, RegisteredModel, Registry};
+pub use registry::{Gallery, RegisteredModel, Registry, Scoring};
 pub use subjects::{CreateSubject, SampleUpload, SubjectPage, UploadOutcome, UploadedSample};
 pub use time::{now_ms, random_hex, rfc3339, today};
 pub use training::{JobState, pipeline_id};
@@ -68,6 +70,8 @@ pub struct ServiceConfig {
     pub busy_retry_after_s: u64,
     /// A key text to register as the first admin key when the store has no key at all.
     pub bootstrap_admin_key: Option<String>,
+    /// Full models kept in memory (the most recently used).
+    pub model_cache: usize,
 }
 
 impl ServiceConfig {
@@ -88,8 +92,65 @@ impl ServiceConfig {
             rate_burst: 40,
             busy_retry_after_s: 2,
             bootstrap_admin_key: None,
+            model_cache: 1024,
         }
     }
+}
+
+/// Rows turned into registry entries per blocking task at start-up.
+const LOAD_BATCH: usize = 2048;
+
+/// Registry entries from stored rows, and the compact forms to store for rows that had none.
+fn registry_entries(
+    rows: Vec<crate::store::ScoringRow>,
+    layouts: &crate::recognition::Layouts,
+) -> (Vec<RegisteredModel>, Vec<(String, i64, Vec<u8>)>) {
+    let mut entries = Vec::with_capacity(rows.len());
+    let mut backfill = Vec::new();
+    for row in rows {
+        if let Some(bytes) = &row.compact {
+            match crate::recognition::CompactModel::from_bytes(bytes, layouts) {
+                Ok(compact) => {
+                    entries.push(RegisteredModel {
+                        subject_id: row.subject_id,
+                        version: row.version,
+                        pipeline: row.pipeline,
+                        scoring: Scoring::Compact(compact),
+                    });
+                    continue;
+                }
+                Err(error) => tracing::error!(
+                    subject_id = %row.subject_id, version = row.version, %error,
+                    "stored compact model cannot be read; the subject is not in the registry"
+                ),
+            }
+            continue;
+        }
+        let Some(json) = &row.model_json else {
+            continue;
+        };
+        match SubjectModel::from_json(json) {
+            Ok(mut model) => {
+                model.subject = row.subject_id.clone();
+                let entry = RegisteredModel::from_model(
+                    row.subject_id,
+                    row.version,
+                    row.pipeline,
+                    Arc::new(model),
+                    layouts,
+                );
+                if let Scoring::Compact(compact) = &entry.scoring {
+                    backfill.push((entry.subject_id.clone(), entry.version, compact.to_bytes()));
+                }
+                entries.push(entry);
+            }
+            Err(error) => tracing::error!(
+                subject_id = %row.subject_id, version = row.version, %error,
+                "stored model cannot be read; the subject is not in the registry"
+            ),
+        }
+    }
+    (entries, backfill)
 }
 
 /// The running service; share it as `Arc<Service>`.
@@ -98,6 +159,7 @@ pub struct Service {
     store: Store,
     config: ServiceConfig,
     registry: Registry,
+    models: ModelCache<SubjectModel>,
     keys: KeyRing,
     limiter: RateLimiter,
     cpu: CpuPool,
@@ -135,6 +197,7 @@ impl Service {
                 config.busy_retry_after_s.max(5),
             ),
             registry: Registry::default(),
+            models: ModelCache::new(config.model_cache),
             keys: KeyRing::default(),
             registry_writes: tokio::sync::Mutex::new(()),
             ready: AtomicBool::new(false),
@@ -171,30 +234,103 @@ impl Service {
     }
 
     async fn load_registry(&self) -> Result<(), ServiceError> {
+        use futures_util::StreamExt;
         // Changes announced while loading are applied after it, not under it.
         let _writes = self.registry_writes.lock().await;
-        let rows = self.store.active_models().await?;
-        let mut models = Vec::with_capacity(rows.len());
-        for row in rows {
-            match SubjectModel::from_json(&row.model_json) {
-                Ok(mut model) => {
-                    model.subject = row.subject_id.clone();
-                    models.push(Arc::new(RegisteredModel {
-                        subject_id: row.subject_id,
-                        version: row.version,
-                        pipeline: row.pipeline,
-                        model,
-                    }));
-                }
-                Err(error) => tracing::error!(
-                    subject_id = %row.subject_id, version = row.version, %error,
-                    "stored model cannot be read; the subject is not in the registry"
-                ),
+        let started = std::time::Instant::now();
+        let mut rows = std::pin::pin!(self.store.active_scoring().chunks(LOAD_BATCH));
+        let mut models = Vec::new();
+        while let Some(batch) = rows.next().await {
+            let batch = batch.into_iter().collect::<Result<Vec<_>, _>>()?;
+            let layouts = Arc::clone(self.registry.layouts());
+            let (entries, backfill) =
+                tokio::task::spawn_blocking(move || registry_entries(batch, &layouts))
+                    .await
+                    .map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
+            for (subject_id, version, compact) in backfill {
+                self.store
+                    .set_compact(&subject_id, version, &compact)
+                    .await?;
             }
+            models.extend(entries.into_iter().map(Arc::new));
         }
-        tracing::info!(models = models.len(), "registry loaded");
+        tracing::info!(
+            models = models.len(),
+            seconds = started.elapsed().as_secs_f64(),
+            "registry loaded"
+        );
         self.registry.replace(models);
         Ok(())
+    }
+
+    /// Puts a model the service holds in full into the registry and the model cache.
+    pub(crate) fn register(
+        &self,
+        subject_id: &str,
+        version: i64,
+        pipeline: String,
+        model: SubjectModel,
+    ) {
+        let mut model = model;
+        model.subject = subject_id.to_string();
+        let model = Arc::new(model);
+        self.models.insert(subject_id, version, Arc::clone(&model));
+        self.registry.upsert(RegisteredModel::from_model(
+            subject_id.to_string(),
+            version,
+            pipeline,
+            model,
+            self.registry.layouts(),
+        ));
+    }
+
+    /// The stored compact form of a model, when it has one.
+    pub(crate) fn compact_bytes(&self, model: &SubjectModel) -> Option<Vec<u8>> {
+        crate::recognition::CompactModel::from_model(
+            model,
+            self.registry.layouts().intern(&model.layout),
+        )
+        .map(|compact| compact.to_bytes())
+    }
+
+    /// Takes a subject out of the registry and the model cache; whether it was registered.
+    pub(crate) fn unregister(&self, subject_id: &str) -> bool {
+        self.models.remove_subject(subject_id);
+        self.registry.remove(subject_id)
+    }
+
+    /// The full model behind a registry entry: held, cached, or read from the store.
+    pub(crate) async fn full_model(
+        &self,
+        entry: &RegisteredModel,
+    ) -> Result<Arc<SubjectModel>, ServiceError> {
+        if let Scoring::Exact(model) = &entry.scoring {
+            return Ok(Arc::clone(model));
+        }
+        if let Some(model) = self.models.get(&entry.subject_id, entry.version) {
+            return Ok(model);
+        }
+        let row = self
+            .store
+            .model(&entry.subject_id, entry.version)
+            .await
+            .map_err(|e| {
+                ServiceError::from_store(e, "model version", &entry.version.to_string())
+            })?;
+        let subject_id = entry.subject_id.clone();
+        let model = self
+            .cpu
+            .run(move || {
+                SubjectModel::from_json(&row.model_json).map(|mut model| {
+                    model.subject = subject_id;
+                    Arc::new(model)
+                })
+            })
+            .await?
+            .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
+        self.models
+            .insert(&entry.subject_id, entry.version, Arc::clone(&model));
+        Ok(model)
     }
 
     /// The store.

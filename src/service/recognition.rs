@@ -1,11 +1,17 @@
-//! Identify (1:N) and verify (1:1) a walk against the registry, on the CPU pool.
+//! Identify (1:N) and verify (1:1) a walk against the registry, on the CPU pool: identify
+//! screens the compact models and re-scores a shortlist exactly.
 
 use super::error::ServiceError;
 use super::walks;
-use super::{Principal, Scope, Service};
-use crate::features::FeatureError;
+use super::{Gallery, Principal, Scope, Scoring, Service};
+use crate::features::{FeatureError, FeatureLayout, extract_features};
+use crate::mocap::Motion;
 use crate::model::{ModelError, SubjectModel};
-use crate::recognition::{Decision, IdentifyOptions, Quality, UnknownReason, identify, verify};
+use crate::recognition::{
+    CompactModel, Decision, IdentifyOptions, Probe, Quality, UnknownReason, assess_quality, decide,
+    score_gallery, shortlist, verify,
+};
+use std::sync::Arc;
 
 /// A probe walk and how to judge it.
 #[derive(Debug, Clone)]
@@ -105,8 +111,70 @@ fn model_error(error: ModelError) -> ServiceError {
     }
 }
 
+/// Candidates re-scored exactly beyond the `top_k` shown.
+const SHORTLIST_EXTRA: usize = 16;
+
+/// The gallery entries to score exactly: the screening shortlist plus every entry without a
+/// compact form or that screening could not score.
+fn screen_gallery(
+    gallery: &Gallery,
+    motion: &Motion,
+    keep: usize,
+) -> Result<Vec<usize>, ServiceError> {
+    let mut exact = Vec::new();
+    let mut groups: Vec<(&Arc<FeatureLayout>, Vec<usize>)> = Vec::new();
+    for (index, entry) in gallery.iter().enumerate() {
+        match &entry.scoring {
+            Scoring::Exact(_) => exact.push(index),
+            Scoring::Compact(compact) => {
+                match groups
+                    .iter_mut()
+                    .find(|(layout, _)| Arc::ptr_eq(layout, compact.layout()))
+                {
+                    Some((_, members)) => members.push(index),
+                    None => groups.push((compact.layout(), vec![index])),
+                }
+            }
+        }
+    }
+    let mut first_error = None;
+    let mut screened = Vec::new();
+    for (layout, members) in groups {
+        let raw = match extract_features(motion, layout) {
+            Ok(raw) => raw,
+            Err(error) => {
+                first_error.get_or_insert(error);
+                continue;
+            }
+        };
+        let probe = Probe::new(&raw);
+        let compact: Vec<&CompactModel> = members
+            .iter()
+            .filter_map(|&i| match &gallery[i].scoring {
+                Scoring::Compact(compact) => Some(compact),
+                Scoring::Exact(_) => None,
+            })
+            .collect();
+        let (best, unscreened) = shortlist(&compact, &probe, keep);
+        screened.extend(best.into_iter().map(|s| (s.score, members[s.index])));
+        exact.extend(unscreened.into_iter().map(|i| members[i]));
+    }
+    screened.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    exact.extend(screened.into_iter().take(keep).map(|(_, index)| index));
+    if exact.is_empty()
+        && let Some(error) = first_error
+    {
+        return Err(model_error(ModelError::Features {
+            walk: "probe".into(),
+            source: error,
+        }));
+    }
+    Ok(exact)
+}
+
 impl Service {
-    /// Who is this walk?
+    /// Who is this walk? Screens every compact model, then scores the shortlist exactly: the
+    /// scores, ranking and decision are those of exact scoring.
     pub async fn identify(
         &self,
         who: &Principal,
@@ -122,13 +190,33 @@ impl Service {
         let limits = self.config().walks.clone();
         let amc = request.amc;
         let scan = gallery.clone();
-        let identification = self
+        let keep = options.top_k + SHORTLIST_EXTRA;
+        let (walk, quality, shortlisted) = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let skeleton = walks::read_skeleton(&asf, &limits)?;
                 let walk = walks::read_walk(skeleton, &amc, &limits)?;
-                let models: Vec<&SubjectModel> = scan.iter().map(|m| &m.model).collect();
-                identify(&models, &walk.skeleton, &walk.motion, &options).map_err(model_error)
+                let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
+                let shortlisted = screen_gallery(&scan, &walk.motion, keep)?;
+                Ok((walk, quality, shortlisted))
+            })
+            .await??;
+        let models = futures_util::future::try_join_all(
+            shortlisted
+                .iter()
+                .map(|&index| self.full_model(&gallery[index])),
+        )
+        .await?;
+        let identification = self
+            .cpu
+            .run(move || -> Result<_, ServiceError> {
+                let refs: Vec<&SubjectModel> = models.iter().map(|m| &**m).collect();
+                let candidates = if refs.is_empty() {
+                    Vec::new()
+                } else {
+                    score_gallery(&refs, &walk.motion).map_err(model_error)?
+                };
+                Ok(decide(candidates, quality, &options))
             })
             .await??;
         let version_of = |subject: &str| {
@@ -213,13 +301,13 @@ impl Service {
         };
         let limits = self.config().walks.clone();
         let amc = request.amc;
-        let model = registered.clone();
+        let model = self.full_model(&registered).await?;
         let verification = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let skeleton = walks::read_skeleton(&asf, &limits)?;
                 let walk = walks::read_walk(skeleton, &amc, &limits)?;
-                verify(&model.model, &walk.skeleton, &walk.motion, &options).map_err(model_error)
+                verify(&model, &walk.skeleton, &walk.motion, &options).map_err(model_error)
             })
             .await??;
         self.audit(

@@ -1,8 +1,19 @@
-//! The in-memory registry: the active model of every subject, as an immutable snapshot that
-//! readers clone in O(1) and writers replace.
+//! The in-memory registry: how to score the active model of every subject, as an immutable
+//! snapshot that readers clone in O(1) and writers replace. Diagonal and spherical models are
+//! held in their compact single-precision form (about 2 kB each); other models in full.
 
 use crate::model::SubjectModel;
+use crate::recognition::{CompactModel, Layouts};
 use std::sync::{Arc, RwLock};
+
+/// How a registered model scores a probe.
+#[derive(Debug)]
+pub enum Scoring {
+    /// Screened in `f32`; the full model is read from the store (or the cache) when needed.
+    Compact(CompactModel),
+    /// Scored exactly every time (no compact form).
+    Exact(Arc<SubjectModel>),
+}
 
 /// One subject's active model.
 #[derive(Debug)]
@@ -13,8 +24,30 @@ pub struct RegisteredModel {
     pub version: i64,
     /// Pipeline identifier.
     pub pipeline: String,
-    /// The model.
-    pub model: SubjectModel,
+    /// How it scores.
+    pub scoring: Scoring,
+}
+
+impl RegisteredModel {
+    /// The entry of a full model: compact when it has a compact form.
+    pub fn from_model(
+        subject_id: String,
+        version: i64,
+        pipeline: String,
+        model: Arc<SubjectModel>,
+        layouts: &Layouts,
+    ) -> RegisteredModel {
+        let scoring = match CompactModel::from_model(&model, layouts.intern(&model.layout)) {
+            Some(compact) => Scoring::Compact(compact),
+            None => Scoring::Exact(model),
+        };
+        RegisteredModel {
+            subject_id,
+            version,
+            pipeline,
+            scoring,
+        }
+    }
 }
 
 /// Snapshot of the registry, sorted by subject id.
@@ -24,9 +57,15 @@ pub type Gallery = Arc<Vec<Arc<RegisteredModel>>>;
 #[derive(Debug, Default)]
 pub struct Registry {
     snapshot: RwLock<Gallery>,
+    layouts: Arc<Layouts>,
 }
 
 impl Registry {
+    /// The feature layouts the entries share.
+    pub fn layouts(&self) -> &Arc<Layouts> {
+        &self.layouts
+    }
+
     /// The current snapshot.
     pub fn snapshot(&self) -> Gallery {
         self.snapshot

@@ -174,7 +174,7 @@ impl Service {
             .erase_subject(id)
             .await
             .map_err(|e| ServiceError::from_store(e, "subject", id))?;
-        let cached = self.registry().remove(id);
+        let cached = self.unregister(id);
         let outcome = format!(
             "samples={} models={} jobs={} registry={}",
             erased.samples, erased.models, erased.jobs, cached
@@ -397,12 +397,7 @@ impl Service {
             .map_err(|e| ServiceError::Internal(e.to_string()))?;
         model.subject = subject_id.to_string();
         self.store().activate_model(subject_id, version).await?;
-        self.registry().upsert(super::RegisteredModel {
-            subject_id: subject_id.to_string(),
-            version,
-            pipeline: row.pipeline,
-            model,
-        });
+        self.register(subject_id, version, row.pipeline, model);
         self.audit(
             &who.key_id,
             "model.activate",

@@ -8,7 +8,6 @@
 
 use super::Service;
 use super::error::ServiceError;
-use super::registry::RegisteredModel;
 use crate::model::SubjectModel;
 use crate::store::{Backend, SUBJECT_CHANNEL};
 use std::collections::HashMap;
@@ -77,7 +76,7 @@ impl Service {
         let _writes = self.registry_writes.lock().await;
         match self.store().active_model(subject_id).await? {
             None => {
-                if self.registry().remove(subject_id) {
+                if self.unregister(subject_id) {
                     tracing::info!(%subject_id, "subject left the registry (changed elsewhere)");
                 }
             }
@@ -89,12 +88,7 @@ impl Service {
                     .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
                 model.subject = row.subject_id.clone();
                 tracing::info!(%subject_id, version = row.version, "registry entry refreshed");
-                self.registry().upsert(RegisteredModel {
-                    subject_id: row.subject_id,
-                    version: row.version,
-                    pipeline: row.pipeline,
-                    model,
-                });
+                self.register(&row.subject_id, row.version, row.pipeline, model);
             }
         }
         Ok(())

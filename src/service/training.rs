@@ -2,7 +2,6 @@
 //! the old model serving until the new version is committed and activated.
 
 use super::error::ServiceError;
-use super::registry::RegisteredModel;
 use super::time::{now_ms, random_hex};
 use super::walks;
 use super::{Principal, Scope, Service};
@@ -278,6 +277,7 @@ impl Service {
             sample_ids: serde_json::to_string(&sample_ids).unwrap_or_default(),
             model_json: serde_json::to_string(&trained)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?,
+            compact: self.compact_bytes(&trained),
             fit_report_json: serde_json::to_string(&trained.fit_report)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?,
         };
@@ -292,12 +292,7 @@ impl Service {
             Err(StoreError::LeaseLost) => return Err(TrainOutcome::LeaseLost),
             other => other.map_err(ServiceError::from)?,
         };
-        self.registry().upsert(RegisteredModel {
-            subject_id: job.subject_id.clone(),
-            version,
-            pipeline,
-            model: trained,
-        });
+        self.register(&job.subject_id, version, pipeline, trained);
         Ok(version)
     }
 

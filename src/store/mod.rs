@@ -16,7 +16,7 @@ pub use audit::AuditRow;
 pub use idempotency::{IdempotencyClaim, IdempotencyRow};
 pub use jobs::JobRow;
 pub use keys::KeyRow;
-pub use models::ModelRow;
+pub use models::{ModelRow, ScoringRow};
 pub use samples::{SampleBlob, SampleRow};
 pub use subjects::{Erasure, NewSubject, SubjectRow};
 
@@ -66,6 +66,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         2,
         "scale out",
         include_str!("../../migrations/0002_scale_out.sql"),
+    ),
+    (
+        3,
+        "compact models",
+        include_str!("../../migrations/0003_compact_models.sql"),
     ),
 ];
 

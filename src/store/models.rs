@@ -21,6 +21,23 @@ pub struct ModelRow {
     pub model_json: String,
     /// The fit report, JSON.
     pub fit_report_json: String,
+    /// The compact scoring form (`CompactModel::to_bytes`), when the model has one.
+    pub compact: Option<Vec<u8>>,
+}
+
+/// What the registry needs of one subject's active model at start-up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoringRow {
+    /// Owner.
+    pub subject_id: String,
+    /// Active version.
+    pub version: i64,
+    /// Pipeline identifier.
+    pub pipeline: String,
+    /// The compact scoring form.
+    pub compact: Option<Vec<u8>>,
+    /// The model JSON, only when there is no compact form.
+    pub model_json: Option<String>,
 }
 
 fn from_row(row: &AnyRow) -> Result<ModelRow, sqlx::Error> {
@@ -32,11 +49,12 @@ fn from_row(row: &AnyRow) -> Result<ModelRow, sqlx::Error> {
         sample_ids: row.try_get("sample_ids")?,
         model_json: row.try_get("model_json")?,
         fit_report_json: row.try_get("fit_report_json")?,
+        compact: row.try_get("compact")?,
     })
 }
 
 const COLUMNS: &str =
-    "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json";
+    "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json, compact";
 
 impl Store {
     /// Adds a model version (numbered after the highest) and makes it active, in one transaction.
@@ -103,7 +121,7 @@ impl Store {
             }
         }
         sqlx::query(sqlx::AssertSqlSafe(format!(
-            "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7)"
+            "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8)"
         )))
         .bind(&row.subject_id)
         .bind(version)
@@ -112,6 +130,7 @@ impl Store {
         .bind(&row.sample_ids)
         .bind(&row.model_json)
         .bind(&row.fit_report_json)
+        .bind(&row.compact)
         .execute(&mut *tx)
         .await?;
         sqlx::query("UPDATE subjects SET active_version = $1 WHERE id = $2")
@@ -148,23 +167,52 @@ impl Store {
         Ok(from_row(&row)?)
     }
 
-    /// The active version of every subject that has one (the registry at start-up).
-    pub async fn active_models(&self) -> Result<Vec<ModelRow>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT m.subject_id, m.version, m.created_at, m.pipeline, m.sample_ids, m.model_json, \
-             m.fit_report_json FROM models m JOIN subjects s \
+    /// The active model of every subject that has one, streamed (the registry at start-up): the
+    /// compact form, or the JSON where there is none.
+    pub fn active_scoring(
+        &self,
+    ) -> impl futures_util::Stream<Item = Result<ScoringRow, StoreError>> + '_ {
+        use futures_util::StreamExt;
+        sqlx::query(
+            "SELECT m.subject_id, m.version, m.pipeline, m.compact, \
+             CASE WHEN m.compact IS NULL THEN m.model_json ELSE NULL END AS model_json \
+             FROM models m JOIN subjects s \
              ON s.id = m.subject_id AND s.active_version = m.version ORDER BY m.subject_id",
         )
-        .fetch_all(self.pool())
-        .await?;
-        Ok(rows.iter().map(from_row).collect::<Result<_, _>>()?)
+        .fetch(self.pool())
+        .map(|row| {
+            let row = row?;
+            Ok(ScoringRow {
+                subject_id: row.try_get("subject_id")?,
+                version: row.try_get("version")?,
+                pipeline: row.try_get("pipeline")?,
+                compact: row.try_get("compact")?,
+                model_json: row.try_get("model_json")?,
+            })
+        })
+    }
+
+    /// Stores the compact form of an existing version (for versions written before it existed).
+    pub async fn set_compact(
+        &self,
+        subject_id: &str,
+        version: i64,
+        compact: &[u8],
+    ) -> Result<(), StoreError> {
+        sqlx::query("UPDATE models SET compact = $1 WHERE subject_id = $2 AND version = $3")
+            .bind(compact)
+            .bind(subject_id)
+            .bind(version)
+            .execute(self.pool())
+            .await?;
+        Ok(())
     }
 
     /// The active version of one subject, when it has one.
     pub async fn active_model(&self, subject_id: &str) -> Result<Option<ModelRow>, StoreError> {
         let row = sqlx::query(
             "SELECT m.subject_id, m.version, m.created_at, m.pipeline, m.sample_ids, m.model_json, \
-             m.fit_report_json FROM models m JOIN subjects s \
+             m.fit_report_json, m.compact FROM models m JOIN subjects s \
              ON s.id = m.subject_id AND s.active_version = m.version WHERE s.id = $1",
         )
         .bind(subject_id)
@@ -229,7 +277,7 @@ impl Store {
         .await?;
         for row in models {
             sqlx::query(sqlx::AssertSqlSafe(format!(
-                "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7)"
+                "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8)"
             )))
             .bind(&subject.id)
             .bind(row.version)
@@ -238,6 +286,7 @@ impl Store {
             .bind(&row.sample_ids)
             .bind(&row.model_json)
             .bind(&row.fit_report_json)
+            .bind(&row.compact)
             .execute(&mut *tx)
             .await?;
         }
