@@ -2,8 +2,9 @@
 # Load benchmark of POST /v1/identify with wrk (Debian package `wrk`).
 # Starts a release server on a fresh SQLite file, enrolls and trains subjects 07 16 35 39 from
 # three walks each, then measures identify of a ~400-frame walk (39_04, 410 frames) against
-# 4 subjects, and against 1000 subjects (the four trained models imported 250 times each under new
-# ids through the bundle route), and a concurrent mix (identify + subject reads).
+# 4 subjects, and against 1000 subjects (996 synthetic subjects imported through the bundle route,
+# each a trained model with its mean pose shifted by half a standard deviation per channel and its
+# spreads scaled by up to 10 %), and a concurrent mix (identify + enroll + generate + reads).
 # Usage: scripts/load_identify.sh [duration_s=20] [connections=4]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -55,18 +56,24 @@ request = function()
   n = n + 1
   local h = { ["Authorization"] = "Bearer $KEY" }
   if n % 4 == 0 then return wrk.format("GET", "/v1/subjects?limit=50", h) end
-  if n % 4 == 1 then return wrk.format("GET", "/v1/subjects/39/models", h) end
+  if n % 4 == 2 then
+    h["Content-Type"] = "application/json"
+    return wrk.format("POST", "/v1/subjects/39/generate", h, '{"cycles":1,"format":"ndjson","seed":' .. n .. '}')
+  end
   h["Content-Type"] = "multipart/form-data; boundary=$BOUNDARY"
+  if n % 4 == 1 then return wrk.format("POST", "/v1/subjects/mixer/samples", h, body) end
   return wrk.format("POST", "/v1/identify", h, body)
 end
 LUA
 run() { echo "== $1"; wrk -t"$(( CONNS < 2 ? 1 : 2 ))" -c"$CONNS" -d"${DURATION}s" --latency -s "$2" $B | grep -E "Requests/sec|50%|90%|99%|Non-2xx|Socket"; }
 run "identify, 4 subjects, $CONNS connections" "$DATA/identify.lua"
-run "mix (identify 50%, reads 50%), 4 subjects" "$DATA/mix.lua"
+curl -sf -H "$AUTH" -H 'content-type: application/json' \
+  -d '{"id":"mixer","display_name":"mix","consent_ref":"bench"}' $B/v1/subjects >/dev/null
+run "mix (identify, enroll a sample, generate 1 cycle, list subjects: 25% each), 4 subjects" "$DATA/mix.lua"
 
-# 1000 subjects: import each trained model 250 times under new ids.
+# 1000 subjects: 996 synthetic subjects around the four trained ones.
 python3 - "$B" "$KEY" <<'PY'
-import hashlib, json, sys, urllib.request
+import hashlib, json, random, sys, urllib.request
 base, key = sys.argv[1], sys.argv[2]
 def call(method, path, body=None):
     req = urllib.request.Request(base + path, method=method, data=None if body is None else json.dumps(body).encode(),
@@ -75,13 +82,21 @@ def call(method, path, body=None):
 for ss in ["07", "16", "35", "39"]:
     bundle = call("GET", f"/v1/subjects/{ss}/export")
     payload = json.loads(bundle["payload"])
-    for i in range(250 if ss != "39" else 246):
-        payload["subject"]["id"] = f"{ss}-copy-{i:03d}"
-        text = json.dumps(payload)
+    original = json.dumps(payload)
+    for i in range(249):
+        rng = random.Random(f"{ss}-{i}")
+        copy = json.loads(original)
+        copy["subject"]["id"] = f"{ss}-syn-{i:03d}"
+        for version in copy["models"]:
+            norm = version["model"]["normalisation"]
+            mean, scale = norm["mean"][0], norm["scale"][0]  # nalgebra: [values, rows, cols]
+            norm["mean"][0] = [m + rng.gauss(0, 0.5) * s for m, s in zip(mean, scale)]
+            norm["scale"][0] = [s * rng.uniform(0.9, 1.1) for s in scale]
+        text = json.dumps(copy)
         call("POST", "/v1/subjects/import", {"format": bundle["format"], "payload": text,
              "checksum": "sha256:" + hashlib.sha256(text.encode()).hexdigest()})
 print("registry:", call("GET", "/health/ready")["registry_models"])
 PY
 run "identify, 1000 subjects, $CONNS connections" "$DATA/identify.lua"
 CONNS=1 run "identify, 1000 subjects, 1 connection" "$DATA/identify.lua"
-run "mix (identify 50%, reads 50%), 1000 subjects" "$DATA/mix.lua"
+run "mix (identify, enroll, generate, list: 25% each), 1000 subjects" "$DATA/mix.lua"

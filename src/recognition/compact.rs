@@ -49,7 +49,7 @@ impl Layouts {
         )
     }
 
-    fn from_json(&self, json: &[u8]) -> Result<Arc<FeatureLayout>, CompactError> {
+    fn parse(&self, json: &[u8]) -> Result<Arc<FeatureLayout>, CompactError> {
         let mut by_json = self.by_json.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(layout) = by_json.get(json) {
             return Ok(Arc::clone(layout));
@@ -216,7 +216,7 @@ impl CompactModel {
         let layout_json = bytes
             .get(24..24 + layout_len)
             .ok_or_else(|| fail("truncated layout"))?;
-        let layout = layouts.from_json(layout_json)?;
+        let layout = layouts.parse(layout_json)?;
         if states == 0 || states > MAX_COMPACT_STATES || dims != layout.len() {
             return Err(fail("state or channel count out of range"));
         }

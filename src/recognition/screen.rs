@@ -310,7 +310,7 @@ fn forward<const K: usize, const FMA: bool>(
                 if p > TINY {
                     ln_normal::<FMA>(p) - ln_total
                 } else {
-                    log_sum_predecessors(&log_alpha, &a, j)
+                    log_sum_predecessors::<K, FMA>(&log_alpha, &a, j)
                 }
             };
             *slot = log_predicted + f64::from(scratch.log_emissions[j * padded + t]);
@@ -334,18 +334,33 @@ fn forward<const K: usize, const FMA: bool>(
     true
 }
 
-/// `ln Σ_i exp(log_alpha_i) a_ij`, exactly (the rare slow path).
-#[cold]
-fn log_sum_predecessors<const K: usize>(log_alpha: &[f64; K], a: &[[f64; K]; K], j: usize) -> f64 {
-    let terms: Vec<f64> = (0..K)
-        .filter(|&i| a[i][j] > 0.0 && log_alpha[i].is_finite())
-        .map(|i| log_alpha[i] + a[i][j].ln())
-        .collect();
-    let best = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+/// `ln Σ_i exp(log_alpha_i) a_ij`, exactly in the log domain (when the scaled sum underflows).
+#[inline(always)]
+fn log_sum_predecessors<const K: usize, const FMA: bool>(
+    log_alpha: &[f64; K],
+    a: &[[f64; K]; K],
+    j: usize,
+) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for i in 0..K {
+        if a[i][j] > 0.0 {
+            best = best.max(log_alpha[i]);
+        }
+    }
     if !best.is_finite() {
         return f64::NEG_INFINITY;
     }
-    best + terms.iter().map(|v| (v - best).exp()).sum::<f64>().ln()
+    let mut sum = 0.0;
+    for i in 0..K {
+        if a[i][j] > 0.0 {
+            sum += exp_nonpositive::<FMA>(log_alpha[i] - best) * a[i][j];
+        }
+    }
+    if sum > TINY {
+        best + ln_normal::<FMA>(sum)
+    } else {
+        f64::NEG_INFINITY
+    }
 }
 
 /// `exp(x)` for `x <= 0` (about 2e-8 relative error; 0 below [`EXP_FLOOR`]).

@@ -100,11 +100,14 @@ impl ServiceConfig {
 /// Rows turned into registry entries per blocking task at start-up.
 const LOAD_BATCH: usize = 2048;
 
+/// A compact form to store for an existing model version: subject, version, bytes.
+type Backfill = (String, i64, Vec<u8>);
+
 /// Registry entries from stored rows, and the compact forms to store for rows that had none.
 fn registry_entries(
     rows: Vec<crate::store::ScoringRow>,
     layouts: &crate::recognition::Layouts,
-) -> (Vec<RegisteredModel>, Vec<(String, i64, Vec<u8>)>) {
+) -> (Vec<RegisteredModel>, Vec<Backfill>) {
     let mut entries = Vec::with_capacity(rows.len());
     let mut backfill = Vec::new();
     for row in rows {

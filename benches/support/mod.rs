@@ -1,0 +1,96 @@
+//! Shared by the gallery benchmarks: the four real models and synthetic subjects around them.
+
+use gaitkeeper::mocap::{Motion, ReadOptions, Skeleton, read_amc_file, read_asf_file};
+use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::path::{Path, PathBuf};
+
+/// A trial's ASF and (gzip) AMC paths.
+pub fn paths(subject: &str, trial: &str) -> (PathBuf, PathBuf) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/cmu/subjects")
+        .join(subject);
+    (
+        dir.join(format!("{subject}.asf")),
+        dir.join(format!("{subject}_{trial}.amc.gz")),
+    )
+}
+
+/// A trial, read.
+pub fn load(subject: &str, trial: &str) -> (Skeleton, Motion) {
+    let (asf, amc) = paths(subject, trial);
+    let skeleton = read_asf_file(&asf, &ReadOptions::default()).expect("asf");
+    let motion = read_amc_file(&amc, &skeleton, &ReadOptions::default()).expect("amc");
+    (skeleton, motion)
+}
+
+/// Models of 07, 16, 35 and 39 from three walks each (no generation style: smaller).
+pub fn real_models() -> Vec<SubjectModel> {
+    [
+        ("07", ["01", "02", "03"]),
+        ("16", ["15", "16", "21"]),
+        ("35", ["01", "02", "05"]),
+        ("39", ["01", "02", "03"]),
+    ]
+    .iter()
+    .map(|(subject, trials)| {
+        let data: Vec<_> = trials.iter().map(|t| load(subject, t)).collect();
+        let walks: Vec<TrainingWalk<'_>> = data
+            .iter()
+            .zip(trials)
+            .map(|((skeleton, motion), name)| TrainingWalk {
+                name,
+                skeleton,
+                motion,
+            })
+            .collect();
+        let mut model = train_subject(subject, &walks, &TrainConfig::default()).expect("train");
+        model.style = None;
+        model
+    })
+    .collect()
+}
+
+/// Gallery member `index`: the real models first, then synthetic subjects, each a copy of a real
+/// model with its mean pose shifted by half a within-subject standard deviation per channel and
+/// its spreads scaled by up to ±10 % (deterministic).
+pub fn member(real: &[SubjectModel], index: usize) -> SubjectModel {
+    if index < real.len() {
+        return real[index].clone();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(index as u64);
+    let mut model = real[index % real.len()].clone();
+    model.subject = format!("syn{index:06}");
+    let shift = Normal::new(0.0, 0.5).expect("normal");
+    for d in 0..model.normalisation.dims() {
+        let scale = model.normalisation.scale[d];
+        model.normalisation.mean[d] += shift.sample(&mut rng) * scale;
+        model.normalisation.scale[d] = scale * rng.random_range(0.9..1.1);
+    }
+    model
+}
+
+/// Resident memory of this process, MiB.
+pub fn rss_mib() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// The `p` quantile of sorted values (nearest rank).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Sizes from `variable` (comma separated), else `default`.
+pub fn sizes(variable: &str, default: &[usize]) -> Vec<usize> {
+    std::env::var(variable)
+        .ok()
+        .map(|s| s.split(',').filter_map(|n| n.trim().parse().ok()).collect())
+        .unwrap_or_else(|| default.to_vec())
+}
