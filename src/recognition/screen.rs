@@ -2,9 +2,10 @@
 //! the CPU threads with one scratch buffer per chunk, and the best few are kept for exact scoring.
 //!
 //! Per model: emission log densities in `f32` for 16 frames at a time with all states'
-//! accumulators in registers (the bulk of the work), then the forward recursion in `f64` with the
-//! emissions kept in the log domain (as the exact path does, so a state hundreds of nats behind
-//! in one frame still counts) using inlined polynomial `exp` and `ln`, then the median. The kernels are compiled for AVX-512 and AVX2 + FMA and chosen
+//! accumulators in registers; then the forward recursion in `f64` with the emissions kept in the
+//! log domain (as the exact path does, so a state hundreds of nats behind in one frame still
+//! counts), run for [`LANES_MODELS`] models at once, one model per SIMD lane, with branch-free
+//! polynomial `exp` and `ln`; then the median. The kernels are compiled for AVX-512 and AVX2 + FMA and chosen
 //! at run time, with a portable fallback.
 
 use super::compact::{CompactModel, MAX_COMPACT_STATES};
@@ -17,11 +18,14 @@ const LANES: usize = 16;
 /// Models screened per parallel task.
 const CHUNK: usize = 128;
 
-/// Predicted state probabilities below this count as zero.
+/// Models whose forward recursions run side by side, one per SIMD lane.
+const LANES_MODELS: usize = 8;
+
+/// Predicted state probabilities are at least this (a state far behind keeps a trace).
 const TINY: f64 = 1e-300;
 
-/// Exponents below this give zero.
-const EXP_FLOOR: f64 = -700.0;
+/// State weights relative to the frame's best are at least `exp(EXP_FLOOR)`.
+const EXP_FLOOR: f64 = -690.0;
 
 /// A probe walk's raw features for screening: channel-major `f32`, frames padded to [`LANES`].
 #[derive(Debug, Clone)]
@@ -66,19 +70,22 @@ pub struct Screened {
     pub score: f64,
 }
 
-/// Working memory of one screening task.
+/// Working memory of one screening task, for [`LANES_MODELS`] models at a time.
 struct Scratch {
-    /// `e_kt`, states × padded frames.
+    /// `e_kt` of one model, state-major: `[k · padded + t]`.
+    model_emissions: Vec<f32>,
+    /// `e_kt` of the group's models, frame-major: `[(t · K + k) · LANES_MODELS + lane]`.
     log_emissions: Vec<f32>,
-    /// Per-frame conditional log-likelihoods.
+    /// Per-frame conditional log-likelihoods per model of the group.
     conditionals: Vec<f64>,
 }
 
 impl Scratch {
     fn new(padded: usize) -> Scratch {
         Scratch {
-            log_emissions: vec![0.0; MAX_COMPACT_STATES * padded],
-            conditionals: vec![0.0; padded],
+            model_emissions: vec![0.0; MAX_COMPACT_STATES * padded],
+            log_emissions: vec![0.0; LANES_MODELS * MAX_COMPACT_STATES * padded],
+            conditionals: vec![0.0; LANES_MODELS * padded],
         }
     }
 }
@@ -130,8 +137,10 @@ fn score_chunk(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F, checked just above.
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+        {
+            // SAFETY: the CPU has AVX-512F and DQ, checked just above.
             return unsafe { score_chunk_avx512(models, probe, scratch, out) };
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
@@ -144,7 +153,7 @@ fn score_chunk(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
 fn score_chunk_avx512(
     models: &[&CompactModel],
     probe: &Probe,
@@ -172,23 +181,40 @@ fn score_chunk_body<const FMA: bool>(
     scratch: &mut Scratch,
     out: &mut [Option<f64>],
 ) {
-    for (model, slot) in models.iter().zip(out.iter_mut()) {
-        *slot = if model.dims() != probe.dims || probe.frames == 0 {
-            None
-        } else {
-            let median = match model.states() {
-                1 => model_median::<1, FMA>(model, probe, scratch),
-                2 => model_median::<2, FMA>(model, probe, scratch),
-                3 => model_median::<3, FMA>(model, probe, scratch),
-                4 => model_median::<4, FMA>(model, probe, scratch),
-                5 => model_median::<5, FMA>(model, probe, scratch),
-                6 => model_median::<6, FMA>(model, probe, scratch),
-                7 => model_median::<7, FMA>(model, probe, scratch),
-                8 => model_median::<8, FMA>(model, probe, scratch),
-                _ => None,
-            };
-            median.map(|m| (m - model.reference()) / model.dims() as f64)
+    let usable = |m: &CompactModel| m.dims() == probe.dims && probe.frames > 0;
+    let mut at = 0;
+    while at < models.len() {
+        // A group: up to LANES_MODELS consecutive usable models with the same state count,
+        // padded with copies of its last model.
+        let states = models[at].states();
+        let mut end = at;
+        while end < models.len()
+            && end - at < LANES_MODELS
+            && models[end].states() == states
+            && usable(models[end])
+        {
+            end += 1;
+        }
+        if end == at {
+            out[at] = None;
+            at += 1;
+            continue;
+        }
+        let mut group = [models[end - 1]; LANES_MODELS];
+        group[..end - at].copy_from_slice(&models[at..end]);
+        let scores = match states {
+            1 => group_scores::<1, FMA>(&group, probe, scratch),
+            2 => group_scores::<2, FMA>(&group, probe, scratch),
+            3 => group_scores::<3, FMA>(&group, probe, scratch),
+            4 => group_scores::<4, FMA>(&group, probe, scratch),
+            5 => group_scores::<5, FMA>(&group, probe, scratch),
+            6 => group_scores::<6, FMA>(&group, probe, scratch),
+            7 => group_scores::<7, FMA>(&group, probe, scratch),
+            8 => group_scores::<8, FMA>(&group, probe, scratch),
+            _ => [None; LANES_MODELS],
         };
+        out[at..end].copy_from_slice(&scores[..end - at]);
+        at = end;
     }
 }
 
@@ -225,29 +251,43 @@ impl MulAdd for f64 {
     }
 }
 
-/// The median per-frame conditional log-likelihood of the probe under one model.
+/// Normalised scores of a group of models with `K` states each.
 #[inline(always)]
-fn model_median<const K: usize, const FMA: bool>(
-    model: &CompactModel,
+fn group_scores<const K: usize, const FMA: bool>(
+    group: &[&CompactModel; LANES_MODELS],
     probe: &Probe,
     scratch: &mut Scratch,
-) -> Option<f64> {
-    emissions::<K, FMA>(model, probe, scratch);
-    if !forward::<K, FMA>(model, probe, scratch) {
-        return None;
+) -> [Option<f64>; LANES_MODELS] {
+    let padded = probe.padded;
+    for (lane, model) in group.iter().enumerate() {
+        emissions::<K, FMA>(model, probe, &mut scratch.model_emissions);
+        for k in 0..K {
+            let row = &scratch.model_emissions[k * padded..(k + 1) * padded];
+            for (t, &value) in row.iter().enumerate() {
+                scratch.log_emissions[(t * K + k) * LANES_MODELS + lane] = value;
+            }
+        }
     }
-    let conditionals = &mut scratch.conditionals[..probe.frames];
-    let middle = (probe.frames - 1) / 2;
-    let (_, median, _) = conditionals.select_nth_unstable_by(middle, f64::total_cmp);
-    median.is_finite().then_some(*median)
+    forward::<K, FMA>(group, probe, scratch);
+    let mut scores = [None; LANES_MODELS];
+    for (g, score) in scores.iter_mut().enumerate() {
+        let at = g * probe.padded;
+        let conditionals = &mut scratch.conditionals[at..at + probe.frames];
+        let middle = (probe.frames - 1) / 2;
+        let (_, median, _) = conditionals.select_nth_unstable_by(middle, f64::total_cmp);
+        if median.is_finite() {
+            *score = Some((*median - group[g].reference()) / group[g].dims() as f64);
+        }
+    }
+    scores
 }
 
-/// Emission log densities `c_k − Σ_d h_kd (x_dt − m_kd)²`.
+/// Emission log densities `c_k − Σ_d h_kd (x_dt − m_kd)²` of one model (`out[k · padded + t]`).
 #[inline(always)]
 fn emissions<const K: usize, const FMA: bool>(
     model: &CompactModel,
     probe: &Probe,
-    scratch: &mut Scratch,
+    out: &mut [f32],
 ) {
     let (dims, padded) = (probe.dims, probe.padded);
     let (means, halves, constants) = (model.means(), model.half_precisions(), model.constants());
@@ -267,109 +307,88 @@ fn emissions<const K: usize, const FMA: bool>(
             }
         }
         for (k, row) in acc.iter().enumerate() {
-            scratch.log_emissions[k * padded + base..k * padded + base + LANES]
-                .copy_from_slice(row);
+            out[k * padded + base..k * padded + base + LANES].copy_from_slice(row);
         }
     }
 }
 
-/// The forward recursion in the log domain, as the exact path runs it: per frame,
-/// `u_j = ln p_j + e_jt` for the predicted `p`, the conditional `c_t = ln Σ_j exp u_j` and the
-/// state log-probabilities `u_j − c_t`. The prediction reuses the frame's exponentials and falls
-/// back to a log-sum over predecessors when it underflows, so a state hundreds of nats behind
-/// keeps its weight. False when the probe is impossible under the model.
+/// The forward recursions of a group of models, one per lane, in the log domain as the exact path
+/// runs them: per frame, `u_j = ln p_j + e_jt` for the predicted `p`, the conditional
+/// `c_t = ln Σ_j exp u_j`, and the state weights `exp(u_j − max u)` for the next prediction.
+/// Weights are kept at `exp(EXP_FLOOR)` or more and predictions at [`TINY`] or more, so the
+/// recursion never branches; that only matters for a frame fitting a state over 690 nats better
+/// than every state the model could be in, a frame that fits the model terribly either way.
 #[inline(always)]
 fn forward<const K: usize, const FMA: bool>(
-    model: &CompactModel,
+    group: &[&CompactModel; LANES_MODELS],
     probe: &Probe,
     scratch: &mut Scratch,
-) -> bool {
+) {
+    const L: usize = LANES_MODELS;
     let padded = probe.padded;
-    let (start, transitions) = (model.start(), model.transitions());
-    let mut a = [[0.0f64; K]; K];
-    for (i, row) in a.iter_mut().enumerate() {
-        for (slot, &p) in row.iter_mut().zip(&transitions[i * K..(i + 1) * K]) {
-            *slot = f64::from(p);
+    let mut a = [[[0.0f64; L]; K]; K];
+    let mut weights = [[0.0f64; L]; K];
+    for (l, model) in group.iter().enumerate() {
+        let transitions = model.transitions();
+        for i in 0..K {
+            for j in 0..K {
+                a[i][j][l] = f64::from(transitions[i * K + j]);
+            }
+            weights[i][l] = f64::from(model.start()[i]).max(TINY);
         }
     }
-    // Previous frame: state log-probabilities, exp(u_i − best) and ln Σ_i exp(u_i − best).
-    let mut log_alpha = [0.0f64; K];
-    let mut scaled = [0.0f64; K];
-    let mut ln_total = 0.0f64;
+    // Frame 0 predicts from the start probabilities: as weights whose total is 1.
+    let mut ln_total = [0.0f64; L];
+    let mut predicted = [[0.0f64; L]; K];
+    predicted.copy_from_slice(&weights);
     for t in 0..probe.frames {
-        let mut u = [0.0f64; K];
-        for (j, slot) in u.iter_mut().enumerate() {
-            let log_predicted = if t == 0 {
-                let p = f64::from(start[j]);
-                if p > 0.0 { p.ln() } else { f64::NEG_INFINITY }
-            } else {
-                let mut p = 0.0;
-                for i in 0..K {
-                    p = fmadd::<FMA, _>(scaled[i], a[i][j], p);
+        let e = &scratch.log_emissions[t * K * L..(t + 1) * K * L];
+        if t > 0 {
+            for (j, row) in predicted.iter_mut().enumerate() {
+                *row = [0.0; L];
+                for (i, from) in weights.iter().enumerate() {
+                    for l in 0..L {
+                        row[l] = fmadd::<FMA, _>(from[l], a[i][j][l], row[l]);
+                    }
                 }
-                if p > TINY {
-                    ln_normal::<FMA>(p) - ln_total
-                } else {
-                    log_sum_predecessors::<K, FMA>(&log_alpha, &a, j)
-                }
-            };
-            *slot = log_predicted + f64::from(scratch.log_emissions[j * padded + t]);
+            }
         }
-        let best = u.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if !best.is_finite() {
-            return false;
+        let mut u = [[0.0f64; L]; K];
+        let mut best = [f64::NEG_INFINITY; L];
+        for j in 0..K {
+            for l in 0..L {
+                let v = ln_normal::<FMA>(predicted[j][l].max(TINY)) - ln_total[l]
+                    + f64::from(e[j * L + l]);
+                u[j][l] = v;
+                best[l] = best[l].max(v);
+            }
         }
-        let mut total = 0.0;
-        for (w, &u) in scaled.iter_mut().zip(&u) {
-            *w = exp_nonpositive::<FMA>(u - best);
-            total += *w;
+        let mut total = [0.0f64; L];
+        for j in 0..K {
+            for l in 0..L {
+                let w = exp_nonpositive::<FMA>((u[j][l] - best[l]).max(EXP_FLOOR));
+                weights[j][l] = w;
+                total[l] += w;
+            }
         }
-        ln_total = ln_normal::<FMA>(total);
-        let conditional = best + ln_total;
-        for (la, &u) in log_alpha.iter_mut().zip(&u) {
-            *la = u - conditional;
+        for l in 0..L {
+            ln_total[l] = ln_normal::<FMA>(total[l]);
+            scratch.conditionals[l * padded + t] = best[l] + ln_total[l];
         }
-        scratch.conditionals[t] = conditional;
-    }
-    true
-}
-
-/// `ln Σ_i exp(log_alpha_i) a_ij`, exactly in the log domain (when the scaled sum underflows).
-#[inline(always)]
-fn log_sum_predecessors<const K: usize, const FMA: bool>(
-    log_alpha: &[f64; K],
-    a: &[[f64; K]; K],
-    j: usize,
-) -> f64 {
-    let mut best = f64::NEG_INFINITY;
-    for i in 0..K {
-        if a[i][j] > 0.0 {
-            best = best.max(log_alpha[i]);
-        }
-    }
-    if !best.is_finite() {
-        return f64::NEG_INFINITY;
-    }
-    let mut sum = 0.0;
-    for i in 0..K {
-        if a[i][j] > 0.0 {
-            sum += exp_nonpositive::<FMA>(log_alpha[i] - best) * a[i][j];
-        }
-    }
-    if sum > TINY {
-        best + ln_normal::<FMA>(sum)
-    } else {
-        f64::NEG_INFINITY
     }
 }
 
-/// `exp(x)` for `x <= 0` (about 2e-8 relative error; 0 below [`EXP_FLOOR`]).
+/// `exp(x)` for `-708 <= x <= 0` (about 2e-8 relative error; 0 below). Branch-free and free of
+/// float-integer conversions, so it vectorises.
 #[inline(always)]
 fn exp_nonpositive<const FMA: bool>(x: f64) -> f64 {
     const LN2_HI: f64 = 0.693_147_180_369_123_8;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    let clamped = x.max(EXP_FLOOR);
-    let n = (clamped * std::f64::consts::LOG2_E).round();
+    /// 1.5 · 2^52: adding it rounds to an integer held in the low mantissa bits.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let clamped = x.max(-708.0);
+    let shifted = fmadd::<FMA, _>(clamped, std::f64::consts::LOG2_E, SHIFTER);
+    let n = shifted - SHIFTER;
     let r = fmadd::<FMA, _>(-n, LN2_LO, fmadd::<FMA, _>(-n, LN2_HI, clamped));
     let mut p = 1.0 / 5040.0;
     p = fmadd::<FMA, _>(p, r, 1.0 / 720.0);
@@ -379,21 +398,25 @@ fn exp_nonpositive<const FMA: bool>(x: f64) -> f64 {
     p = fmadd::<FMA, _>(p, r, 0.5);
     p = fmadd::<FMA, _>(p, r, 1.0);
     p = fmadd::<FMA, _>(p, r, 1.0);
-    let scale = f64::from_bits(((n as i64 + 1023) as u64) << 52);
-    if x < EXP_FLOOR { 0.0 } else { p * scale }
+    // The low bits of `shifted` hold n (two's complement); n + 1023 is the biased exponent.
+    let biased = shifted.to_bits().wrapping_add(1023) & 0x7ff;
+    let scale = f64::from_bits(biased << 52);
+    if x < -708.0 { 0.0 } else { p * scale }
 }
 
-/// `ln(x)` for a positive normal `x` (about 1e-9 relative error).
+/// `ln(x)` for a positive normal `x` (about 1e-9 relative error). Branch-free and free of
+/// float-integer conversions, so it vectorises.
 #[inline(always)]
 fn ln_normal<const FMA: bool>(x: f64) -> f64 {
     const SQRT_2: f64 = std::f64::consts::SQRT_2;
+    /// 2^52: an integer `i < 2^52` in its low mantissa bits reads as `2^52 + i`.
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
     let bits = x.to_bits();
-    let mut exponent = ((bits >> 52) & 0x7ff) as i64 - 1023;
-    let mut m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    if m > SQRT_2 {
-        m *= 0.5;
-        exponent += 1;
-    }
+    let biased = f64::from_bits(TWO_52.to_bits() | (bits >> 52)) - TWO_52;
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let high = m > SQRT_2;
+    let m = if high { m * 0.5 } else { m };
+    let exponent = biased - 1023.0 + if high { 1.0 } else { 0.0 };
     let u = (m - 1.0) / (m + 1.0);
     let u2 = u * u;
     let mut p = 1.0 / 11.0;
@@ -402,7 +425,7 @@ fn ln_normal<const FMA: bool>(x: f64) -> f64 {
     p = fmadd::<FMA, _>(p, u2, 1.0 / 5.0);
     p = fmadd::<FMA, _>(p, u2, 1.0 / 3.0);
     p = fmadd::<FMA, _>(p, u2, 1.0);
-    fmadd::<FMA, _>(exponent as f64, std::f64::consts::LN_2, 2.0 * u * p)
+    fmadd::<FMA, _>(exponent, std::f64::consts::LN_2, 2.0 * u * p)
 }
 
 #[cfg(test)]
