@@ -4,6 +4,7 @@
 #[path = "http_support.rs"]
 mod support;
 
+use futures_util::StreamExt;
 use serde_json::{Value, json};
 use support::*;
 
@@ -635,6 +636,73 @@ async fn rate_limit_answers_429_with_retry_after() {
     assert!((1..=2).contains(&retry), "{retry}");
     let body = problem(response, 429, "rate-limited").await;
     assert_eq!(body["retry_after_s"], retry);
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn saturated_cpu_pool_answers_503_with_retry_after() {
+    let dir = temp_dir("busy");
+    // One CPU thread and no waiting place, taken by the test: the next upload finds the pool full.
+    let server = Server::start(Options {
+        cpu_workers: Some(1),
+        ..Options::new(dir.join("db.sqlite"))
+    });
+    let identify = || {
+        client()
+            .post(server.url("/v1/identify"))
+            .bearer_auth(ADMIN_KEY)
+            .multipart(walk_form(
+                Some(asf("07")),
+                vec![("a.amc".into(), amc("07", "01"))],
+            ))
+            .send()
+    };
+    let held = server.service.cpu_pool().admit().expect("a free place");
+    let response = identify().await.expect("send");
+    let retry: u64 = response.headers()["retry-after"]
+        .to_str()
+        .expect("header")
+        .parse()
+        .expect("seconds");
+    assert!(retry >= 1, "{retry}");
+    let body = problem(response, 503, "busy").await;
+    assert_eq!(body["retry_after_s"], retry);
+    drop(held);
+    let response = identify().await.expect("send");
+    assert_eq!(
+        response.status(),
+        200,
+        "served again once the pool has room"
+    );
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stalled_upload_times_out_with_408() {
+    let dir = temp_dir("timeout");
+    let server = Server::start(Options {
+        request_timeout: std::time::Duration::from_millis(300),
+        ..Options::new(dir.join("db.sqlite"))
+    });
+    // Half a multipart body, then silence.
+    let head = "--x\r\nContent-Disposition: form-data; name=\"amc\"; filename=\"a.amc\"\r\n\r\n:FULLY-SPECIFIED\r\n";
+    let stalled =
+        futures_util::stream::once(
+            async move { Ok::<_, std::io::Error>(head.as_bytes().to_vec()) },
+        )
+        .chain(futures_util::stream::once(async {
+            tokio::time::sleep(std::time::Duration::from_secs(5)).await;
+            Ok(Vec::new())
+        }));
+    let response = client()
+        .post(server.url("/v1/identify"))
+        .bearer_auth(ADMIN_KEY)
+        .header("content-type", "multipart/form-data; boundary=x")
+        .body(reqwest::Body::wrap_stream(stalled))
+        .send()
+        .await
+        .expect("send");
+    problem(response, 408, "timeout").await;
     server.stop();
 }
 

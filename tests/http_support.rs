@@ -17,6 +17,8 @@ pub const ADMIN_KEY: &str =
 pub struct Server {
     /// `http://127.0.0.1:PORT`.
     pub base: String,
+    /// The service behind it.
+    pub service: std::sync::Arc<Service>,
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<JoinHandle<()>>,
 }
@@ -30,6 +32,10 @@ pub struct Options {
     pub rate_per_s: f64,
     /// Largest upload.
     pub max_upload_bytes: usize,
+    /// Request timeout.
+    pub request_timeout: std::time::Duration,
+    /// Parsing and scoring threads, with no waiting places (`None`: the defaults).
+    pub cpu_workers: Option<usize>,
 }
 
 impl Options {
@@ -39,6 +45,8 @@ impl Options {
             db,
             rate_per_s: 0.0,
             max_upload_bytes: 8 << 20,
+            request_timeout: std::time::Duration::from_secs(60),
+            cpu_workers: None,
         }
     }
 }
@@ -68,15 +76,21 @@ impl Server {
                 config.train.max_iter = 30;
                 config.rate_per_s = options.rate_per_s;
                 config.rate_burst = 3;
+                if let Some(workers) = options.cpu_workers {
+                    config.cpu_workers = workers;
+                    config.cpu_queue = 0;
+                }
                 let service = Service::open(config).await.expect("service opens");
                 let http_config = HttpConfig {
                     max_upload_bytes: options.max_upload_bytes,
+                    request_timeout: options.request_timeout,
                     ..HttpConfig::default()
                 };
                 let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
                     .await
                     .expect("bind");
-                tx.send(listener.local_addr().expect("address")).ok();
+                tx.send((listener.local_addr().expect("address"), service.clone()))
+                    .ok();
                 let state = AppState::new(service.clone(), http_config);
                 http::serve(listener, state, async {
                     stop_rx.await.ok();
@@ -86,9 +100,10 @@ impl Server {
                 service.close().await;
             });
         });
-        let address = rx.recv().expect("server started");
+        let (address, service) = rx.recv().expect("server started");
         Server {
             base: format!("http://{address}"),
+            service,
             shutdown: Some(stop_tx),
             thread: Some(thread),
         }

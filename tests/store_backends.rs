@@ -257,6 +257,26 @@ async fn contract(url: &str) {
     progress.progress = 0.5;
     assert!(store.update_job(&progress, "r2").await.unwrap());
     assert!(!store.update_job(&progress, "r1").await.unwrap());
+    assert!(
+        store
+            .set_job_progress("j1", "r2", 0.7, 2_550)
+            .await
+            .unwrap()
+    );
+    assert!(
+        !store
+            .set_job_progress("j1", "r2", 0.6, 2_551)
+            .await
+            .unwrap(),
+        "progress only rises"
+    );
+    assert!(
+        !store
+            .set_job_progress("j1", "r1", 0.8, 2_552)
+            .await
+            .unwrap()
+    );
+    assert_eq!(store.job("j1").await.unwrap().progress, 0.7);
     assert_eq!(
         store
             .commit_job_model(&model("bob", "{\"by\":2}"), "j1", "r2", 2_600)
@@ -268,6 +288,13 @@ async fn contract(url: &str) {
     assert_eq!(
         (done.state.as_str(), done.progress, done.model_version),
         ("succeeded", 1.0, Some(1))
+    );
+    assert!(
+        !store
+            .set_job_progress("j1", "r2", 0.99, 2_700)
+            .await
+            .unwrap(),
+        "a late report never overwrites the outcome"
     );
     assert_eq!(store.open_job_of("bob").await.unwrap(), None);
     // Abandoned too often: failed, not claimed again.

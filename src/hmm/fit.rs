@@ -101,7 +101,13 @@ fn objective(model: &GaussianHmm, ll: f64, set: &MStepSettings) -> f64 {
     ll + log_prior(model, set)
 }
 
-fn run_em(init: GaussianHmm, c: &Checked, o: &FitOptions, restart: usize) -> Result<Run, HmmError> {
+fn run_em(
+    init: GaussianHmm,
+    c: &Checked,
+    o: &FitOptions,
+    restart: usize,
+    iterated: &dyn Fn(usize),
+) -> Result<Run, HmmError> {
     let mut model = init;
     let mut run = Run {
         model: model.clone(),
@@ -171,6 +177,7 @@ fn run_em(init: GaussianHmm, c: &Checked, o: &FitOptions, restart: usize) -> Res
         }
         let (next, notes) = m_step(&model, &stats, &c.settings)?;
         run.iterations = iter + 1;
+        iterated(iter + 1);
         for (state, (action, reason)) in notes {
             run.fallbacks.push(Fallback {
                 restart,
@@ -249,15 +256,31 @@ pub fn fit(
     sequences: &[DMatrix<f64>],
     options: &FitOptions,
 ) -> Result<(GaussianHmm, FitReport), HmmError> {
+    fit_with_progress(sequences, options, &|_| {})
+}
+
+/// [`fit`], reporting the fraction done (0 to 1, rising) after each initialisation and each EM
+/// iteration of each restart.
+pub fn fit_with_progress(
+    sequences: &[DMatrix<f64>],
+    options: &FitOptions,
+    progress: &dyn Fn(f64),
+) -> Result<(GaussianHmm, FitReport), HmmError> {
     let start = Instant::now();
     let c = check(sequences, options, None)?;
     let pooled = Pooled::new(&c.cols);
+    let restarts = options.restarts.max(1) as f64;
+    let iterations = (options.max_iter + 1) as f64;
     let mut runs = Vec::with_capacity(options.restarts);
     for r in 0..options.restarts {
         let seed = restart_seed(options.seed, r);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let init = initialise(&pooled, options, &c.settings.reg, &mut rng)?;
-        runs.push((seed, run_em(init, &c, options, r)?));
+        progress((r as f64 + 0.2) / restarts);
+        let iterated =
+            |i: usize| progress((r as f64 + 0.2 + 0.8 * i as f64 / iterations) / restarts);
+        runs.push((seed, run_em(init, &c, options, r, &iterated)?));
+        progress((r + 1) as f64 / restarts);
     }
     Ok(assemble(runs, &c, options, start))
 }
@@ -279,7 +302,7 @@ pub fn fit_from(
         ..o
     };
     let c = check(sequences, &o, Some(model.n_features()))?;
-    let run = run_em(model.clone(), &c, &o, 0)?;
+    let run = run_em(model.clone(), &c, &o, 0, &|_| {})?;
     Ok(assemble(vec![(o.seed, run)], &c, &o, start))
 }
 

@@ -33,7 +33,7 @@ mod weighted;
 pub use conditional::{conditional_log_likelihoods, frame_log_likelihoods};
 pub use covariance::{Covariance, CovarianceKind};
 pub use error::HmmError;
-pub use fit::{em_step, fit, fit_from};
+pub use fit::{em_step, fit, fit_from, fit_with_progress};
 pub use inference::score_many;
 pub use model::GaussianHmm;
 pub use options::{FitOptions, InitMethod};

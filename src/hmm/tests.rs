@@ -86,6 +86,23 @@ fn planted_diag_and_full_models_are_recovered() {
 }
 
 #[test]
+fn fit_reports_rising_progress_up_to_one() {
+    let truth = planted(CovarianceKind::Diagonal, Topology::Cyclic, 3, 4);
+    let data = samples(&truth, 3, 200, 5);
+    let seen = std::cell::RefCell::new(Vec::new());
+    let options = FitOptions::new(3)
+        .topology(Topology::Cyclic)
+        .restarts(2)
+        .seed(1);
+    fit_with_progress(&data, &options, &|p| seen.borrow_mut().push(p)).unwrap();
+    let seen = seen.into_inner();
+    assert!(seen.len() > 4, "{seen:?}");
+    assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+    assert!(seen[0] > 0.0 && seen[0] < 0.5);
+    assert_eq!(seen.last().copied(), Some(1.0));
+}
+
+#[test]
 fn em_objective_never_decreases_for_every_kind() {
     for kind in [
         CovarianceKind::Spherical,

@@ -7,7 +7,7 @@ use super::subject_model::{
 };
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
 use crate::generation::{GaitStyle, StyleWalk};
-use crate::hmm::{CovarianceKind, fit};
+use crate::hmm::{CovarianceKind, fit_with_progress};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
 
@@ -55,6 +55,18 @@ pub fn train_from_features(
     names: Vec<String>,
     raw: &[DMatrix<f64>],
     config: &TrainConfig,
+) -> Result<SubjectModel, ModelError> {
+    fit_features(subject, layout, names, raw, config, &|_| {})
+}
+
+/// [`train_from_features`], reporting the HMM fit's progress (0 to 1).
+fn fit_features(
+    subject: &str,
+    layout: FeatureLayout,
+    names: Vec<String>,
+    raw: &[DMatrix<f64>],
+    config: &TrainConfig,
+    progress: &dyn Fn(f64),
 ) -> Result<SubjectModel, ModelError> {
     if raw.is_empty() {
         return Err(ModelError::NoWalks);
@@ -110,7 +122,7 @@ pub fn train_from_features(
     } else {
         None
     };
-    let (hmm, fit_report) = fit(&reduced, &config.fit_options())?;
+    let (hmm, fit_report) = fit_with_progress(&reduced, &config.fit_options(), progress)?;
     let mut model = SubjectModel {
         format_version: MODEL_FORMAT_VERSION,
         subject: subject.to_string(),
@@ -149,9 +161,24 @@ pub fn train_subject(
     walks: &[TrainingWalk<'_>],
     config: &TrainConfig,
 ) -> Result<SubjectModel, ModelError> {
+    train_subject_with_progress(subject, walks, config, &|_| {})
+}
+
+/// [`train_subject`], reporting the fraction done (0 to 1, rising): features, the HMM fit (most
+/// of the time), then the generation style.
+pub fn train_subject_with_progress(
+    subject: &str,
+    walks: &[TrainingWalk<'_>],
+    config: &TrainConfig,
+    progress: &dyn Fn(f64),
+) -> Result<SubjectModel, ModelError> {
     let (layout, raw) = training_features(walks)?;
+    progress(0.05);
     let names = walks.iter().map(|w| w.name.to_string()).collect();
-    let mut model = train_from_features(subject, layout, names, &raw, config)?;
+    let mut model = fit_features(subject, layout, names, &raw, config, &|p| {
+        progress(0.05 + 0.85 * p)
+    })?;
+    progress(0.9);
     let learnt = if model.projection.is_some() {
         Err("generation needs joint-angle features, not PCA components".to_string())
     } else {
@@ -172,5 +199,6 @@ pub fn train_subject(
         Ok(style) => (Some(style), None),
         Err(reason) => (None, Some(reason)),
     };
+    progress(1.0);
     Ok(model)
 }

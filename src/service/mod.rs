@@ -351,6 +351,11 @@ impl Service {
         &self.registry
     }
 
+    /// The pool that parses uploads and scores walks.
+    pub fn cpu_pool(&self) -> &CpuPool {
+        &self.cpu
+    }
+
     /// The key ring.
     pub fn keys(&self) -> &KeyRing {
         &self.keys

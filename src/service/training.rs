@@ -5,10 +5,14 @@ use super::error::ServiceError;
 use super::time::{now_ms, random_hex};
 use super::walks;
 use super::{Principal, Scope, Service};
-use crate::model::{MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, train_subject};
+use crate::model::{MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, train_subject_with_progress};
 use crate::store::{JobRow, ModelRow, StoreError};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+
+/// How often a running job's progress is written to the store.
+const PROGRESS_EVERY: Duration = Duration::from_millis(250);
 
 /// A job abandoned by this many replicas (each died or stalled while training it) fails.
 const MAX_ATTEMPTS: i64 = 3;
@@ -247,6 +251,15 @@ impl Service {
         let config = self.config().train.clone();
         let subject_id = job.subject_id.clone();
         let sample_ids: Vec<String> = blobs.iter().map(|b| b.id.clone()).collect();
+        // Training reports into an atomic; a task writes it to the store a few times a second.
+        let done = Arc::new(AtomicU64::new(0.1f64.to_bits()));
+        let reporter = tokio::spawn(report_progress(
+            self.store().clone(),
+            job.id.clone(),
+            self.replica_id.clone(),
+            Arc::clone(&done),
+        ));
+        let reported = Arc::clone(&done);
         let trained = admission
             .run(move || -> Result<_, ServiceError> {
                 let mut walks_read = Vec::with_capacity(blobs.len());
@@ -263,10 +276,14 @@ impl Service {
                         motion: &walk.motion,
                     })
                     .collect();
-                train_subject(&subject_id, &training, &config)
+                let progress =
+                    |p: f64| reported.store((0.1 + 0.85 * p).to_bits(), Ordering::Relaxed);
+                train_subject_with_progress(&subject_id, &training, &config, &progress)
                     .map_err(|e| ServiceError::invalid("samples", e.to_string()))
             })
-            .await??;
+            .await;
+        reporter.abort();
+        let trained = trained??;
         let _writes = self.registry_writes.lock().await;
         let pipeline = pipeline_id(&self.config().train);
         let row = ModelRow {
@@ -303,5 +320,28 @@ impl Service {
             .job(id)
             .await
             .map_err(|e| ServiceError::from_store(e, "job", id))
+    }
+}
+
+/// Writes a running job's progress from `done` (f64 bits) every [`PROGRESS_EVERY`] until aborted.
+async fn report_progress(
+    store: crate::store::Store,
+    job_id: String,
+    owner: String,
+    done: Arc<AtomicU64>,
+) {
+    let mut written = 0.0;
+    loop {
+        tokio::time::sleep(PROGRESS_EVERY).await;
+        let progress = f64::from_bits(done.load(Ordering::Relaxed));
+        if progress >= written + 0.01 {
+            match store
+                .set_job_progress(&job_id, &owner, progress, now_ms())
+                .await
+            {
+                Ok(_) => written = progress,
+                Err(error) => tracing::warn!(%job_id, %error, "job progress not stored"),
+            }
+        }
     }
 }

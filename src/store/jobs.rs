@@ -61,6 +61,28 @@ impl Store {
         Ok(())
     }
 
+    /// Records a running job's progress, provided `owner` still holds it and it is still running
+    /// (a late report never overwrites the outcome); whether it did.
+    pub async fn set_job_progress(
+        &self,
+        job_id: &str,
+        owner: &str,
+        progress: f64,
+        now: i64,
+    ) -> Result<bool, StoreError> {
+        let done = sqlx::query(
+            "UPDATE jobs SET progress = $1, updated_at = $2 \
+             WHERE id = $3 AND owner = $4 AND state = 'running' AND progress < $1",
+        )
+        .bind(progress)
+        .bind(now)
+        .bind(job_id)
+        .bind(owner)
+        .execute(self.pool())
+        .await?;
+        Ok(done.rows_affected() > 0)
+    }
+
     /// Updates a job's state and progress, provided `owner` still holds it; whether it did.
     /// A job erased meanwhile, or claimed again by another replica, is left alone.
     pub async fn update_job(&self, job: &JobRow, owner: &str) -> Result<bool, StoreError> {
