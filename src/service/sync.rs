@@ -6,9 +6,10 @@
 //! it), typically within milliseconds. Behind that, and after a lost listener connection, a full
 //! comparison of `(subject, active version)` with the registry catches anything missed.
 
-use super::Service;
 use super::error::ServiceError;
+use super::{RegisteredModel, Scoring, Service};
 use crate::model::SubjectModel;
+use crate::recognition::CompactModel;
 use crate::store::{Backend, SUBJECT_CHANNEL};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -84,11 +85,28 @@ impl Service {
                 if self.registry().get(subject_id).map(|m| m.version) == Some(row.version) {
                     return Ok(());
                 }
-                let mut model = SubjectModel::from_json(&row.model_json)
-                    .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
-                model.subject = row.subject_id.clone();
                 tracing::info!(%subject_id, version = row.version, "registry entry refreshed");
-                self.register(&row.subject_id, row.version, row.pipeline, model);
+                let compact = row
+                    .compact
+                    .as_deref()
+                    .and_then(|b| CompactModel::from_bytes(b, self.registry().layouts()).ok());
+                if let Some(compact) = compact {
+                    self.registry().upsert(RegisteredModel {
+                        subject_id: row.subject_id,
+                        version: row.version,
+                        pipeline: row.pipeline,
+                        scoring: Scoring::Compact(compact),
+                    });
+                } else {
+                    let json = row.model_json;
+                    let model = tokio::task::spawn_blocking(move || SubjectModel::from_json(&json))
+                        .await
+                        .map_err(|e| ServiceError::Internal(e.to_string()))?
+                        .map_err(|e| {
+                            ServiceError::Internal(format!("stored model unreadable: {e}"))
+                        })?;
+                    self.register(&row.subject_id, row.version, row.pipeline, model);
+                }
             }
         }
         Ok(())
