@@ -1,7 +1,8 @@
 //! Screening with compact `f32` models agrees with exact scoring on the real trials: every probe of
 //! the paper split and every never-enrolled walk, under diagonal, spherical and joint-weighted
 //! models (to 1e-4 of the exact score near 0, relatively 5e-3 further down; a model that fits
-//! terribly may screen higher than it scores, never lower).
+//! terribly may screen higher than it scores, never lower), and screening a gallery of 200 then
+//! scoring the shortlist exactly ranks the top five exactly as scoring every model does.
 
 mod common;
 
@@ -150,4 +151,44 @@ fn compact_bytes_round_trip_and_reject_damage() {
     let at = nan.len() - 4;
     nan[at..].copy_from_slice(&f32::NAN.to_le_bytes());
     assert!(CompactModel::from_bytes(&nan, &layouts).is_err());
+}
+
+/// A synthetic subject around one of the real models: its mean pose shifted by up to half a
+/// within-subject standard deviation per channel and its spreads scaled by up to ±10 %.
+fn synthetic(real: &[SubjectModel], index: usize) -> SubjectModel {
+    let mut model = real[index % real.len()].clone();
+    model.subject = format!("syn{index:03}");
+    for d in 0..model.normalisation.dims() {
+        let wave = ((index * 31 + d * 17) as f64 * 0.618).sin();
+        let scale = model.normalisation.scale[d];
+        model.normalisation.mean[d] += 0.5 * wave * scale;
+        model.normalisation.scale[d] = scale * (1.0 + 0.1 * (wave * 3.7).cos());
+    }
+    model
+}
+
+#[test]
+fn shortlist_then_exact_scoring_equals_exhaustive_exact_scoring() {
+    let real = gallery(&TrainConfig::default());
+    let mut models = real.clone();
+    models.extend((real.len()..200).map(|i| synthetic(&real, i)));
+    let layouts = Layouts::default();
+    let compact: Vec<CompactModel> = models
+        .iter()
+        .map(|m| CompactModel::from_model(m, layouts.intern(&m.layout)).unwrap())
+        .collect();
+    let compact_refs: Vec<&CompactModel> = compact.iter().collect();
+    let all: Vec<&SubjectModel> = models.iter().collect();
+    for (subject, trial) in PROBES {
+        let (_, motion) = common::motion(subject, trial);
+        let probe = Probe::new(&models[0].raw_features(&motion).unwrap());
+        let (best, unscreened) = shortlist(&compact_refs, &probe, 5 + 16);
+        assert!(unscreened.is_empty());
+        let shortlisted: Vec<&SubjectModel> = best.iter().map(|s| &models[s.index]).collect();
+        let mut screened = score_gallery(&shortlisted, &motion).unwrap();
+        let mut exhaustive = score_gallery(&all, &motion).unwrap();
+        screened.truncate(5);
+        exhaustive.truncate(5);
+        assert_eq!(screened, exhaustive, "{subject}_{trial}");
+    }
 }

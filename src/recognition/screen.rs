@@ -5,8 +5,8 @@
 //! accumulators in registers; then the forward recursion in `f64` with the emissions kept in the
 //! log domain (as the exact path does, so a state hundreds of nats behind in one frame still
 //! counts), run for [`LANES_MODELS`] models at once, one model per SIMD lane, with branch-free
-//! polynomial `exp` and `ln`; then the median. The kernels are compiled for AVX-512 and AVX2 + FMA and chosen
-//! at run time, with a portable fallback.
+//! polynomial `exp` and `ln`; then the median. The kernels are compiled for AVX-512 and for
+//! AVX2 + FMA and chosen at run time, with a portable fallback.
 
 use super::compact::{CompactModel, MAX_COMPACT_STATES};
 use nalgebra::DMatrix;
@@ -66,7 +66,8 @@ impl Probe {
 pub struct Screened {
     /// Index into the screened slice.
     pub index: usize,
-    /// Approximate normalised score (the exact one differs by about 1e-4 or less).
+    /// Approximate normalised score: within about 1e-4 of the exact one where the model fits, at
+    /// most 0.5 % of the score lower anywhere (a model that fits terribly may screen higher).
     pub score: f64,
 }
 
@@ -90,8 +91,8 @@ impl Scratch {
     }
 }
 
-/// Approximate normalised scores of `probe` under every model (`None` where a model's layout has
-/// other channels or the probe is impossible under it: score those exactly).
+/// Approximate normalised scores of `probe` under every model (`None` where a model has another
+/// channel count or no finite score: score those exactly).
 pub fn screen_scores(models: &[&CompactModel], probe: &Probe) -> Vec<Option<f64>> {
     let mut out = vec![None; models.len()];
     out.par_chunks_mut(CHUNK)
