@@ -1,0 +1,166 @@
+//! The service's models: the registry loaded at start-up from the stored compact forms, models
+//! registered as they are trained, imported or activated, and full models fetched when needed.
+
+use super::{RegisteredModel, Scoring, Service, ServiceError};
+use crate::model::SubjectModel;
+use crate::recognition::{CompactModel, Layouts};
+use crate::store::ScoringRow;
+use std::sync::Arc;
+
+/// Rows turned into registry entries per blocking task at start-up.
+const LOAD_BATCH: usize = 2048;
+
+/// A compact form to store for an existing model version: subject, version, bytes.
+type Backfill = (String, i64, Vec<u8>);
+
+/// Registry entries from stored rows, and the compact forms to store for rows that had none.
+fn registry_entries(
+    rows: Vec<ScoringRow>,
+    layouts: &Layouts,
+) -> (Vec<RegisteredModel>, Vec<Backfill>) {
+    let mut entries = Vec::with_capacity(rows.len());
+    let mut backfill = Vec::new();
+    for row in rows {
+        if let Some(bytes) = &row.compact {
+            match CompactModel::from_bytes(bytes, layouts) {
+                Ok(compact) => {
+                    entries.push(RegisteredModel {
+                        subject_id: row.subject_id,
+                        version: row.version,
+                        pipeline: row.pipeline,
+                        scoring: Scoring::Compact(compact),
+                    });
+                    continue;
+                }
+                Err(error) => tracing::error!(
+                    subject_id = %row.subject_id, version = row.version, %error,
+                    "stored compact model cannot be read; the subject is not in the registry"
+                ),
+            }
+            continue;
+        }
+        let Some(json) = &row.model_json else {
+            continue;
+        };
+        match SubjectModel::from_json(json) {
+            Ok(mut model) => {
+                model.subject = row.subject_id.clone();
+                let entry = RegisteredModel::from_model(
+                    row.subject_id,
+                    row.version,
+                    row.pipeline,
+                    Arc::new(model),
+                    layouts,
+                );
+                if let Scoring::Compact(compact) = &entry.scoring {
+                    backfill.push((entry.subject_id.clone(), entry.version, compact.to_bytes()));
+                }
+                entries.push(entry);
+            }
+            Err(error) => tracing::error!(
+                subject_id = %row.subject_id, version = row.version, %error,
+                "stored model cannot be read; the subject is not in the registry"
+            ),
+        }
+    }
+    (entries, backfill)
+}
+
+impl Service {
+    pub(super) async fn load_registry(&self) -> Result<(), ServiceError> {
+        use futures_util::StreamExt;
+        // Changes announced while loading are applied after it, not under it.
+        let _writes = self.registry_writes.lock().await;
+        let started = std::time::Instant::now();
+        let mut rows = std::pin::pin!(self.store.active_scoring().chunks(LOAD_BATCH));
+        let mut models = Vec::new();
+        while let Some(batch) = rows.next().await {
+            let batch = batch.into_iter().collect::<Result<Vec<_>, _>>()?;
+            let layouts = Arc::clone(self.registry.layouts());
+            let (entries, backfill) =
+                tokio::task::spawn_blocking(move || registry_entries(batch, &layouts))
+                    .await
+                    .map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
+            for (subject_id, version, compact) in backfill {
+                self.store
+                    .set_compact(&subject_id, version, &compact)
+                    .await?;
+            }
+            models.extend(entries.into_iter().map(Arc::new));
+        }
+        tracing::info!(
+            models = models.len(),
+            seconds = started.elapsed().as_secs_f64(),
+            "registry loaded"
+        );
+        self.registry.replace(models);
+        Ok(())
+    }
+
+    /// Puts a model the service holds in full into the registry and the model cache.
+    pub(crate) fn register(
+        &self,
+        subject_id: &str,
+        version: i64,
+        pipeline: String,
+        model: SubjectModel,
+    ) {
+        let mut model = model;
+        model.subject = subject_id.to_string();
+        let model = Arc::new(model);
+        self.models.insert(subject_id, version, Arc::clone(&model));
+        self.registry.upsert(RegisteredModel::from_model(
+            subject_id.to_string(),
+            version,
+            pipeline,
+            model,
+            self.registry.layouts(),
+        ));
+    }
+
+    /// The stored compact form of a model, when it has one.
+    pub(crate) fn compact_bytes(&self, model: &SubjectModel) -> Option<Vec<u8>> {
+        CompactModel::from_model(model, self.registry.layouts().intern(&model.layout))
+            .map(|compact| compact.to_bytes())
+    }
+
+    /// Takes a subject out of the registry and the model cache; whether it was registered.
+    pub(crate) fn unregister(&self, subject_id: &str) -> bool {
+        self.models.remove_subject(subject_id);
+        self.registry.remove(subject_id)
+    }
+
+    /// The full model behind a registry entry: held, cached, or read from the store.
+    pub(crate) async fn full_model(
+        &self,
+        entry: &RegisteredModel,
+    ) -> Result<Arc<SubjectModel>, ServiceError> {
+        if let Scoring::Exact(model) = &entry.scoring {
+            return Ok(Arc::clone(model));
+        }
+        if let Some(model) = self.models.get(&entry.subject_id, entry.version) {
+            return Ok(model);
+        }
+        let row = self
+            .store
+            .model(&entry.subject_id, entry.version)
+            .await
+            .map_err(|e| {
+                ServiceError::from_store(e, "model version", &entry.version.to_string())
+            })?;
+        let subject_id = entry.subject_id.clone();
+        let model = self
+            .cpu
+            .run(move || {
+                SubjectModel::from_json(&row.model_json).map(|mut model| {
+                    model.subject = subject_id;
+                    Arc::new(model)
+                })
+            })
+            .await?
+            .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
+        self.models
+            .insert(&entry.subject_id, entry.version, Arc::clone(&model));
+        Ok(model)
+    }
+}
