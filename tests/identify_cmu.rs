@@ -3,7 +3,7 @@
 
 mod common;
 
-use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use gaitkeeper::model::{SubjectModel, TrainConfig};
 use gaitkeeper::recognition::{Decision, IdentifyOptions, UnknownReason, identify, verify};
 
 const SPLIT: [(&str, [&str; 7]); 4] = [
@@ -16,22 +16,7 @@ const SPLIT: [(&str, [&str; 7]); 4] = [
 fn gallery() -> Vec<SubjectModel> {
     SPLIT
         .iter()
-        .map(|(subject, trials)| {
-            let data: Vec<_> = trials[..3]
-                .iter()
-                .map(|t| common::motion(subject, t))
-                .collect();
-            let walks: Vec<TrainingWalk<'_>> = data
-                .iter()
-                .zip(trials)
-                .map(|((skeleton, motion), name)| TrainingWalk {
-                    name,
-                    skeleton,
-                    motion,
-                })
-                .collect();
-            train_subject(subject, &walks, &TrainConfig::default()).unwrap()
-        })
+        .map(|(subject, trials)| common::train(subject, &trials[..3], &TrainConfig::default()))
         .collect()
 }
 

@@ -8,7 +8,7 @@ mod common;
 
 use gaitkeeper::features::FeatureLayout;
 use gaitkeeper::hmm::CovarianceKind;
-use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use gaitkeeper::model::{SubjectModel, TrainConfig};
 use gaitkeeper::recognition::{
     CompactModel, Layouts, Probe, score_gallery, screen_scores, shortlist,
 };
@@ -34,19 +34,7 @@ const PROBES: [(&str, &str); 8] = [
 fn gallery(config: &TrainConfig) -> Vec<SubjectModel> {
     ENROLLED
         .iter()
-        .map(|(subject, trials)| {
-            let data: Vec<_> = trials.iter().map(|t| common::motion(subject, t)).collect();
-            let walks: Vec<TrainingWalk<'_>> = data
-                .iter()
-                .zip(trials)
-                .map(|((skeleton, motion), name)| TrainingWalk {
-                    name,
-                    skeleton,
-                    motion,
-                })
-                .collect();
-            train_subject(subject, &walks, config).unwrap()
-        })
+        .map(|(subject, trials)| common::train(subject, trials, config))
         .collect()
 }
 

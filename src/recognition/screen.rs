@@ -4,7 +4,7 @@
 //! Per model: emission log densities in `f32` for 16 frames at a time with all states'
 //! accumulators in registers; then the forward recursion in `f64` with the emissions kept in the
 //! log domain (as the exact path does, so a state hundreds of nats behind in one frame still
-//! counts), run for [`LANES_MODELS`] models at once, one model per SIMD lane, with branch-free
+//! counts), run for [`MODELS_PER_GROUP`] models at once, one model per SIMD lane, with branch-free
 //! polynomial `exp` and `ln`; then the median. The kernels are compiled for AVX-512 and for
 //! AVX2 + FMA and chosen at run time, with a portable fallback.
 
@@ -13,13 +13,13 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 /// Frames handled together by the emission kernel.
-const LANES: usize = 16;
+const FRAMES_PER_BLOCK: usize = 16;
 
 /// Models screened per parallel task.
 const CHUNK: usize = 128;
 
 /// Models whose forward recursions run side by side, one per SIMD lane.
-const LANES_MODELS: usize = 8;
+const MODELS_PER_GROUP: usize = 8;
 
 /// Predicted state probabilities are at least this (a state far behind keeps a trace).
 const TINY: f64 = 1e-300;
@@ -27,7 +27,8 @@ const TINY: f64 = 1e-300;
 /// State weights relative to the frame's best are at least `exp(EXP_FLOOR)`.
 const EXP_FLOOR: f64 = -690.0;
 
-/// A probe walk's raw features for screening: channel-major `f32`, frames padded to [`LANES`].
+/// A probe walk's raw features for screening: channel-major `f32`, frames padded to a multiple
+/// of [`FRAMES_PER_BLOCK`].
 #[derive(Debug, Clone)]
 pub struct Probe {
     frames: usize,
@@ -40,7 +41,7 @@ impl Probe {
     /// From raw features (rows = frames, columns = channels of the models' layout).
     pub fn new(raw: &DMatrix<f64>) -> Probe {
         let (frames, dims) = raw.shape();
-        let padded = frames.div_ceil(LANES) * LANES;
+        let padded = frames.div_ceil(FRAMES_PER_BLOCK) * FRAMES_PER_BLOCK;
         let mut data = vec![0.0f32; dims * padded];
         for d in 0..dims {
             for t in 0..frames {
@@ -71,11 +72,11 @@ pub struct Screened {
     pub score: f64,
 }
 
-/// Working memory of one screening task, for [`LANES_MODELS`] models at a time.
+/// Working memory of one screening task, for [`MODELS_PER_GROUP`] models at a time.
 struct Scratch {
     /// `e_kt` of one model, state-major: `[k · padded + t]`.
     model_emissions: Vec<f32>,
-    /// `e_kt` of the group's models, frame-major: `[(t · K + k) · LANES_MODELS + lane]`.
+    /// `e_kt` of the group's models, frame-major: `[(t · K + k) · MODELS_PER_GROUP + lane]`.
     log_emissions: Vec<f32>,
     /// Per-frame conditional log-likelihoods per model of the group.
     conditionals: Vec<f64>,
@@ -85,8 +86,8 @@ impl Scratch {
     fn new(padded: usize) -> Scratch {
         Scratch {
             model_emissions: vec![0.0; MAX_COMPACT_STATES * padded],
-            log_emissions: vec![0.0; LANES_MODELS * MAX_COMPACT_STATES * padded],
-            conditionals: vec![0.0; LANES_MODELS * padded],
+            log_emissions: vec![0.0; MODELS_PER_GROUP * MAX_COMPACT_STATES * padded],
+            conditionals: vec![0.0; MODELS_PER_GROUP * padded],
         }
     }
 }
@@ -185,12 +186,12 @@ fn score_chunk_body<const FMA: bool>(
     let usable = |m: &CompactModel| m.dims() == probe.dims && probe.frames > 0;
     let mut at = 0;
     while at < models.len() {
-        // A group: up to LANES_MODELS consecutive usable models with the same state count,
+        // A group: up to MODELS_PER_GROUP consecutive usable models with the same state count,
         // padded with copies of its last model.
         let states = models[at].states();
         let mut end = at;
         while end < models.len()
-            && end - at < LANES_MODELS
+            && end - at < MODELS_PER_GROUP
             && models[end].states() == states
             && usable(models[end])
         {
@@ -201,7 +202,7 @@ fn score_chunk_body<const FMA: bool>(
             at += 1;
             continue;
         }
-        let mut group = [models[end - 1]; LANES_MODELS];
+        let mut group = [models[end - 1]; MODELS_PER_GROUP];
         group[..end - at].copy_from_slice(&models[at..end]);
         let scores = match states {
             1 => group_scores::<1, FMA>(&group, probe, scratch),
@@ -212,7 +213,7 @@ fn score_chunk_body<const FMA: bool>(
             6 => group_scores::<6, FMA>(&group, probe, scratch),
             7 => group_scores::<7, FMA>(&group, probe, scratch),
             8 => group_scores::<8, FMA>(&group, probe, scratch),
-            _ => [None; LANES_MODELS],
+            _ => [None; MODELS_PER_GROUP],
         };
         out[at..end].copy_from_slice(&scores[..end - at]);
         at = end;
@@ -255,22 +256,22 @@ impl MulAdd for f64 {
 /// Normalised scores of a group of models with `K` states each.
 #[inline(always)]
 fn group_scores<const K: usize, const FMA: bool>(
-    group: &[&CompactModel; LANES_MODELS],
+    group: &[&CompactModel; MODELS_PER_GROUP],
     probe: &Probe,
     scratch: &mut Scratch,
-) -> [Option<f64>; LANES_MODELS] {
+) -> [Option<f64>; MODELS_PER_GROUP] {
     let padded = probe.padded;
     for (lane, model) in group.iter().enumerate() {
         emissions::<K, FMA>(model, probe, &mut scratch.model_emissions);
         for k in 0..K {
             let row = &scratch.model_emissions[k * padded..(k + 1) * padded];
             for (t, &value) in row.iter().enumerate() {
-                scratch.log_emissions[(t * K + k) * LANES_MODELS + lane] = value;
+                scratch.log_emissions[(t * K + k) * MODELS_PER_GROUP + lane] = value;
             }
         }
     }
     forward::<K, FMA>(group, probe, scratch);
-    let mut scores = [None; LANES_MODELS];
+    let mut scores = [None; MODELS_PER_GROUP];
     for (g, score) in scores.iter_mut().enumerate() {
         let at = g * probe.padded;
         let conditionals = &mut scratch.conditionals[at..at + probe.frames];
@@ -292,13 +293,13 @@ fn emissions<const K: usize, const FMA: bool>(
 ) {
     let (dims, padded) = (probe.dims, probe.padded);
     let (means, halves, constants) = (model.means(), model.half_precisions(), model.constants());
-    for base in (0..padded).step_by(LANES) {
-        let mut acc = [[0.0f32; LANES]; K];
+    for base in (0..padded).step_by(FRAMES_PER_BLOCK) {
+        let mut acc = [[0.0f32; FRAMES_PER_BLOCK]; K];
         for (k, row) in acc.iter_mut().enumerate() {
-            *row = [constants[k]; LANES];
+            *row = [constants[k]; FRAMES_PER_BLOCK];
         }
         for d in 0..dims {
-            let x = &probe.data[d * padded + base..d * padded + base + LANES];
+            let x = &probe.data[d * padded + base..d * padded + base + FRAMES_PER_BLOCK];
             for (k, row) in acc.iter_mut().enumerate() {
                 let (m, minus_h) = (means[k * dims + d], -halves[k * dims + d]);
                 for (a, &x) in row.iter_mut().zip(x) {
@@ -308,7 +309,7 @@ fn emissions<const K: usize, const FMA: bool>(
             }
         }
         for (k, row) in acc.iter().enumerate() {
-            out[k * padded + base..k * padded + base + LANES].copy_from_slice(row);
+            out[k * padded + base..k * padded + base + FRAMES_PER_BLOCK].copy_from_slice(row);
         }
     }
 }
@@ -321,11 +322,11 @@ fn emissions<const K: usize, const FMA: bool>(
 /// than every state the model could be in, a frame that fits the model terribly either way.
 #[inline(always)]
 fn forward<const K: usize, const FMA: bool>(
-    group: &[&CompactModel; LANES_MODELS],
+    group: &[&CompactModel; MODELS_PER_GROUP],
     probe: &Probe,
     scratch: &mut Scratch,
 ) {
-    const L: usize = LANES_MODELS;
+    const L: usize = MODELS_PER_GROUP;
     let padded = probe.padded;
     let mut a = [[[0.0f64; L]; K]; K];
     let mut weights = [[0.0f64; L]; K];

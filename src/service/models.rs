@@ -23,15 +23,12 @@ fn registry_entries(
     for row in rows {
         if let Some(bytes) = &row.compact {
             match CompactModel::from_bytes(bytes, layouts) {
-                Ok(compact) => {
-                    entries.push(RegisteredModel {
-                        subject_id: row.subject_id,
-                        version: row.version,
-                        pipeline: row.pipeline,
-                        scoring: Scoring::Compact(compact),
-                    });
-                    continue;
-                }
+                Ok(compact) => entries.push(RegisteredModel {
+                    subject_id: row.subject_id,
+                    version: row.version,
+                    pipeline: row.pipeline,
+                    scoring: Scoring::Compact(compact),
+                }),
                 Err(error) => tracing::error!(
                     subject_id = %row.subject_id, version = row.version, %error,
                     "stored compact model cannot be read; the subject is not in the registry"

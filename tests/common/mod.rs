@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use gaitkeeper::mocap::{Motion, ReadOptions, Skeleton, read_amc_file, read_asf_file};
+use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
 use std::path::PathBuf;
 
 /// One row of `data/cmu/index.tsv`.
@@ -73,4 +74,19 @@ pub fn motion(subject: &str, trial: &str) -> (Skeleton, Motion) {
     )
     .expect("motion");
     (skeleton, motion)
+}
+
+/// `subject`'s model trained on the given trials of its own.
+pub fn train(subject: &str, trials: &[&str], config: &TrainConfig) -> SubjectModel {
+    let data: Vec<_> = trials.iter().map(|t| motion(subject, t)).collect();
+    let walks: Vec<TrainingWalk<'_>> = data
+        .iter()
+        .zip(trials)
+        .map(|((skeleton, motion), name)| TrainingWalk {
+            name,
+            skeleton,
+            motion,
+        })
+        .collect();
+    train_subject(subject, &walks, config).expect("training")
 }
