@@ -1,6 +1,7 @@
 //! Explicit state durations (semi-Markov): a discretised log-normal per state, fitted on the
 //! complete state runs of Viterbi-aligned training walks.
 
+use super::style_bounds::MAX_STATE_FRAMES;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -55,17 +56,25 @@ impl DurationModel {
         }
     }
 
-    /// The median duration, in frames.
+    /// The median duration, in frames (at most [`MAX_STATE_FRAMES`]).
     pub fn median_frames(&self) -> usize {
-        self.log_mean.exp().round().max(2.0) as usize
+        self.log_mean
+            .exp()
+            .round()
+            .clamp(2.0, MAX_STATE_FRAMES as f64) as usize
     }
 
-    /// Draws a duration, kept within 0.8x the shortest and 1.2x the longest observed run.
+    /// Draws a duration, kept within 0.8x the shortest and 1.2x the longest observed run, and
+    /// never longer than [`MAX_STATE_FRAMES`] whatever the model says.
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> usize {
         let z: f64 = StandardNormal.sample(rng);
         let frames = (self.log_mean + self.log_sd * z).exp();
-        let low = (0.8 * self.min_frames as f64).max(2.0);
-        let high = (1.2 * self.max_frames as f64).max(low);
+        let cap = MAX_STATE_FRAMES as f64;
+        let low = (0.8 * self.min_frames as f64).clamp(2.0, cap);
+        let high = (1.2 * self.max_frames as f64).clamp(low, cap);
+        if frames.is_nan() {
+            return low.round() as usize;
+        }
         frames.clamp(low, high).round() as usize
     }
 }
@@ -88,5 +97,26 @@ mod tests {
             DurationModel::from_self_transition(0.97).median_frames(),
             33
         );
+    }
+
+    #[test]
+    fn samples_stay_bounded_whatever_the_numbers() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for (log_mean, max_frames) in [
+            (700.0, usize::MAX),
+            (f64::NAN, 1_000_000_000_000_000),
+            (-700.0, 0),
+            (f64::INFINITY, 5),
+        ] {
+            let model = DurationModel {
+                log_mean,
+                log_sd: 0.3,
+                min_frames: 0,
+                max_frames,
+                runs: 3,
+            };
+            let d = model.sample(&mut rng);
+            assert!((2..=MAX_STATE_FRAMES).contains(&d), "{d}");
+        }
     }
 }

@@ -18,6 +18,17 @@ pub enum GenerationError {
     /// A generation option out of range.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// A style number outside what learning produces (from a damaged or crafted model file).
+    #[error("implausible model: {0}")]
+    Implausible(String),
+    /// The walk asked for would be longer than allowed.
+    #[error("the walk would have {frames} frames; at most {max_frames} are allowed")]
+    TooLong {
+        /// Frames the walk would have.
+        frames: usize,
+        /// The limit.
+        max_frames: usize,
+    },
     /// Generation produced a non-finite value (a degenerate model or skeleton).
     #[error("generation produced a non-finite value in {0}")]
     NonFinite(String),

@@ -47,6 +47,17 @@ pub struct GenerateOptions {
     pub variety: f64,
     /// Run the footskate cleanup (default generator only). Default true.
     pub footskate_cleanup: bool,
+    /// Most frames the walk may have; generation refuses a longer one before allocating it.
+    /// Default [`DEFAULT_MAX_FRAMES`].
+    #[serde(default = "default_max_frames")]
+    pub max_frames: usize,
+}
+
+/// Default of [`GenerateOptions::max_frames`]: over an hour at 120 Hz.
+pub const DEFAULT_MAX_FRAMES: usize = 500_000;
+
+fn default_max_frames() -> usize {
+    DEFAULT_MAX_FRAMES
 }
 
 impl Default for GenerateOptions {
@@ -57,6 +68,7 @@ impl Default for GenerateOptions {
             method: Method::Default,
             variety: 1.0,
             footskate_cleanup: true,
+            max_frames: DEFAULT_MAX_FRAMES,
         }
     }
 }
@@ -84,6 +96,22 @@ impl GenerateOptions {
                 "variety must be 0 to 3, got {}",
                 self.variety
             )));
+        }
+        if self.max_frames == 0 {
+            return Err(GenerationError::InvalidOption(
+                "max_frames must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Fails unless a walk of `frames` frames fits [`GenerateOptions::max_frames`].
+    pub(crate) fn check_length(&self, frames: usize) -> Result<(), GenerationError> {
+        if frames > self.max_frames {
+            return Err(GenerationError::TooLong {
+                frames,
+                max_frames: self.max_frames,
+            });
         }
         Ok(())
     }
@@ -168,6 +196,9 @@ pub fn generate(
     options: &GenerateOptions,
 ) -> Result<GeneratedWalk, GenerationError> {
     options.validate()?;
+    input
+        .style
+        .validate(input.hmm.n_states(), input.layout.len())?;
     let d = input.layout.len();
     if input.hmm.n_features() != d
         || input.normalisation.dims() != d

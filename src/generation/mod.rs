@@ -19,15 +19,19 @@ mod picture;
 mod root;
 mod semi_markov;
 mod style;
+mod style_bounds;
 
 pub use body::{Leg, Legs};
 pub use durations::DurationModel;
 pub use encode::{WalkEncoding, write_walk};
 pub use error::GenerationError;
 pub use footskate::clean_footskate;
-pub use generate::{GenerateOptions, GeneratedWalk, GenerationInput, Method, generate};
+pub use generate::{
+    DEFAULT_MAX_FRAMES, GenerateOptions, GeneratedWalk, GenerationInput, Method, generate,
+};
 pub use joint_range::{JointRanges, soft_clamp};
 pub use paper::feature_indices;
 pub use phase::{FourierSeries, monotone_phase};
 pub use picture::{FigureRow, stick_figures_svg};
 pub use style::{GaitStyle, PaperRoot, ROOT_CHANNELS, StyleWalk, paper_state_frames, state_order};
+pub use style_bounds::{MAX_STATE_FRAMES, MAX_STATE_SECONDS};

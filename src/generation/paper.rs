@@ -55,7 +55,9 @@ pub fn generate(
             "style's root has other channels".into(),
         ));
     }
-    let mut frames = Vec::new();
+    let per_cycle: usize = order.iter().map(|&s| frames_per_state[s]).sum();
+    options.check_length(per_cycle.saturating_mul(options.cycles))?;
+    let mut frames = Vec::with_capacity(per_cycle * options.cycles);
     let mut cycle_starts = Vec::new();
     for _ in 0..options.cycles {
         cycle_starts.push(frames.len());

@@ -198,32 +198,25 @@ impl SubjectModel {
         serde_json::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Reads a model from JSON, refusing other format versions.
+    /// Reads a model from JSON and [validates](SubjectModel::validate) it: other format
+    /// versions, inconsistent shapes and implausible numbers are refused.
     pub fn from_json(text: &str) -> Result<SubjectModel, ModelError> {
-        #[derive(Deserialize)]
-        struct Header {
-            format_version: u32,
-        }
-        let header: Header =
+        let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ModelError::Invalid(e.to_string()))?;
-        if header.format_version != MODEL_FORMAT_VERSION {
-            return Err(ModelError::UnsupportedVersion {
-                found: header.format_version,
-                supported: MODEL_FORMAT_VERSION,
+        let version = value.get("format_version").and_then(serde_json::Value::as_u64);
+        if version != Some(u64::from(MODEL_FORMAT_VERSION)) {
+            return Err(match version.and_then(|v| u32::try_from(v).ok()) {
+                Some(found) => ModelError::UnsupportedVersion {
+                    found,
+                    supported: MODEL_FORMAT_VERSION,
+                },
+                None => ModelError::Invalid("format_version: missing or not a number".into()),
             });
         }
+        super::validate::check_matrix_shapes(&value)?;
         let model: SubjectModel =
-            serde_json::from_str(text).map_err(|e| ModelError::Invalid(e.to_string()))?;
-        if model.layout.len() != model.hmm.n_features()
-            || model.normalisation.dims() != model.layout.len()
-        {
-            return Err(ModelError::Invalid(format!(
-                "layout has {} channels, normalisation {}, HMM {} features",
-                model.layout.len(),
-                model.normalisation.dims(),
-                model.hmm.n_features()
-            )));
-        }
+            serde_json::from_value(value).map_err(|e| ModelError::Invalid(e.to_string()))?;
+        model.validate()?;
         Ok(model)
     }
 }

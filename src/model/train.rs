@@ -152,6 +152,8 @@ fn fit_features(
         reference: medians.iter().sum::<f64>() / medians.len() as f64,
         training_frame_median: medians,
     };
+    // What is stored must pass the checks every model read back will face.
+    model.validate()?;
     Ok(model)
 }
 
@@ -193,6 +195,10 @@ pub fn train_subject_with_progress(
             &model.layout,
             &style_walks,
         )
+        .and_then(|style| {
+            style.validate(model.hmm.n_states(), model.layout.len())?;
+            Ok(style)
+        })
         .map_err(|e| e.to_string())
     };
     (model.style, model.style_error) = match learnt {
