@@ -1,5 +1,7 @@
 //! `gaitkeeper keys`: create, list and revoke API keys directly in the store (the first admin key
-//! comes from here, or from `GAITKEEPER_ADMIN_KEY` at first start).
+//! comes from here, or from `GAITKEEPER_ADMIN_KEY` at first start), and print the bundle signing
+//! key for deployments that should trust this one's exports. It opens the store only: no job
+//! worker, so running it against a shared database never claims a training job.
 
 use super::serve::DataArgs;
 use anyhow::{Context, Result, bail};
@@ -33,6 +35,9 @@ enum KeysCommand {
         /// The key id (the part after `gk_`).
         id: String,
     },
+    /// Print this deployment's bundle signing key (`<id>:<hex>`, a secret): another deployment
+    /// lists it in `GAITKEEPER_TRUSTED_BUNDLE_KEYS` to import this one's exports.
+    BundleKey,
 }
 
 /// Runs a `keys` subcommand.
@@ -41,7 +46,11 @@ pub fn run(args: &KeysArgs) -> Result<()> {
         .enable_all()
         .build()?;
     runtime.block_on(async {
-        let service = Service::open(ServiceConfig::new(args.data.url()?))
+        let config = ServiceConfig {
+            workers: false,
+            ..ServiceConfig::new(args.data.url()?)
+        };
+        let service = Service::open(config)
             .await
             .context("cannot open the store")?;
         let store = service.store();
@@ -80,6 +89,9 @@ pub fn run(args: &KeysArgs) -> Result<()> {
                     .audit("cli", "key.revoke", None, None, &format!("key={id}"))
                     .await;
                 eprintln!("key {id} revoked");
+            }
+            KeysCommand::BundleKey => {
+                println!("{}", service.bundle_keys().signing().to_text());
             }
         }
         service.close().await;

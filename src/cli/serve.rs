@@ -8,15 +8,21 @@ use gaitkeeper::service::{Service, ServiceConfig};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// Where the data lives, shared by `serve` and `keys`.
+/// Where the data lives, shared by `serve` and `keys` (and accepted before or after a `keys`
+/// subcommand).
 #[derive(Debug, Clone, Args)]
 pub struct DataArgs {
-    /// Directory of the SQLite database (created if missing).
-    #[arg(long, env = "GAITKEEPER_DATA", default_value = "gaitkeeper-data")]
+    /// Directory of the SQLite database (created if missing, readable by its owner only).
+    #[arg(
+        long,
+        env = "GAITKEEPER_DATA",
+        default_value = "gaitkeeper-data",
+        global = true
+    )]
     pub data: PathBuf,
     /// A database URL instead of the SQLite file in `--data` (e.g. `postgres://...`); when
     /// neither this flag nor `GAITKEEPER_DATABASE_URL` is given, `DATABASE_URL` is used if set.
-    #[arg(long, env = "GAITKEEPER_DATABASE_URL")]
+    #[arg(long, env = "GAITKEEPER_DATABASE_URL", global = true)]
     pub database_url: Option<String>,
 }
 
@@ -31,10 +37,22 @@ impl DataArgs {
         {
             return Ok(url);
         }
-        std::fs::create_dir_all(&self.data)
-            .with_context(|| format!("cannot create {}", self.data.display()))?;
+        make_private_dir(&self.data)?;
         Ok(sqlite_url(&self.data.join("gaitkeeper.db")))
     }
+}
+
+/// Creates `dir` (and missing parents) and makes it accessible to its owner only (0700): it
+/// holds biometric data.
+fn make_private_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
+            .with_context(|| format!("cannot restrict {} to its owner", dir.display()))?;
+    }
+    Ok(())
 }
 
 fn sqlite_url(path: &Path) -> String {
@@ -84,6 +102,58 @@ pub struct ServeArgs {
     /// Log format: `json` or `text`.
     #[arg(long, env = "GAITKEEPER_LOG_FORMAT", default_value = "json")]
     log_format: String,
+    /// The deployment's decision threshold on the normalised score; callers may ask for a
+    /// stricter one, only admin keys for a looser one.
+    #[arg(long, env = "GAITKEEPER_THRESHOLD", allow_hyphen_values = true)]
+    threshold: Option<f64>,
+    /// The quality gate's walking-speed floor in m/s (0 for treadmill captures).
+    #[arg(long, env = "GAITKEEPER_MIN_SPEED_M_S")]
+    min_speed_m_s: Option<f64>,
+    /// Connections open at once; more are answered 503 and closed.
+    #[arg(long, env = "GAITKEEPER_MAX_CONNECTIONS", default_value_t = 1024)]
+    max_connections: usize,
+    /// Seconds a client has to send a request's headers (and an idle keep-alive connection
+    /// stays open).
+    #[arg(long, env = "GAITKEEPER_HEADER_TIMEOUT_S", default_value_t = 15)]
+    header_timeout_s: u64,
+    /// Seconds a client may leave a response unread before its connection is closed.
+    #[arg(long, env = "GAITKEEPER_WRITE_TIMEOUT_S", default_value_t = 30)]
+    write_timeout_s: u64,
+    /// Seconds a connection may make no progress while the server waits to read.
+    #[arg(long, env = "GAITKEEPER_IDLE_TIMEOUT_S", default_value_t = 120)]
+    idle_timeout_s: u64,
+    /// MiB the files of one upload may decompress to, together.
+    #[arg(long, env = "GAITKEEPER_MAX_DECOMPRESSED_MIB", default_value_t = 128)]
+    max_decompressed_mib: u64,
+    /// Most samples one subject may have.
+    #[arg(long, env = "GAITKEEPER_MAX_SAMPLES", default_value_t = 100)]
+    max_samples: usize,
+    /// Most frames of one generated walk.
+    #[arg(
+        long,
+        env = "GAITKEEPER_MAX_GENERATED_FRAMES",
+        default_value_t = 24_000
+    )]
+    max_generated_frames: usize,
+    /// Failed authentications per second per client address (0 = unlimited).
+    #[arg(long, env = "GAITKEEPER_AUTH_FAILURES_PER_S", default_value_t = 5.0)]
+    auth_failures_per_s: f64,
+    /// PostgreSQL connections of this replica's pool (one more listens for changes).
+    #[arg(long, env = "GAITKEEPER_DB_CONNECTIONS", default_value_t = 8)]
+    db_connections: u32,
+    /// The bundle signing key, `<id>:<64+ hex digits>`; without it the key stored in the
+    /// database is used (made at first start). Replicas share the database's key.
+    #[arg(long, env = "GAITKEEPER_BUNDLE_KEY", hide_env_values = true)]
+    bundle_key: Option<String>,
+    /// Signing keys of other deployments whose bundles are imported, `<id>:<hex>`,
+    /// comma-separated.
+    #[arg(
+        long,
+        env = "GAITKEEPER_TRUSTED_BUNDLE_KEYS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    trusted_bundle_keys: Vec<String>,
 }
 
 fn init_logs(format: &str) {
@@ -118,51 +188,81 @@ async fn shutdown_signal() {
     }
 }
 
-/// Runs the server until SIGINT or SIGTERM.
+/// Runs the server until SIGINT or SIGTERM, then drains it, hands its training jobs back and
+/// exits without waiting for the interrupted training to finish.
 pub fn run(args: &ServeArgs) -> Result<()> {
     init_logs(&args.log_format);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()?;
-    runtime.block_on(async {
-        let mut config = ServiceConfig::new(args.data.url()?);
-        config.rate_per_s = args.rate_per_s;
-        config.rate_burst = args.rate_burst;
-        config.cpu_queue = args.cpu_queue;
-        config.model_cache = args.model_cache;
-        if let Some(workers) = args.cpu_workers {
-            config.cpu_workers = workers;
-        }
-        config.job_lease_ms = (args.job_lease_s * 1000.0).max(100.0) as i64;
-        config.job_poll_ms = args.job_poll_ms.max(10);
-        if let Some(restarts) = args.train_restarts {
-            config.train.restarts = restarts.max(1);
-        }
-        config.bootstrap_admin_key = std::env::var("GAITKEEPER_ADMIN_KEY").ok();
-        let service = Service::open(config)
-            .await
-            .context("cannot open the store")?;
-        if service.keys().is_empty() {
-            tracing::warn!(
-                "no API key exists: create one with `gaitkeeper keys create --scope admin` \
-                 or start with GAITKEEPER_ADMIN_KEY"
-            );
-        }
-        let http = HttpConfig {
-            max_upload_bytes: args.max_upload_mib << 20,
-            request_timeout: Duration::from_secs(args.request_timeout_s),
-            ..HttpConfig::default()
-        };
-        let listener = tokio::net::TcpListener::bind(&args.bind)
-            .await
-            .with_context(|| format!("cannot listen on {}", args.bind))?;
-        tracing::info!(address = %listener.local_addr()?, "listening");
-        let state = AppState::new(service.clone(), http);
-        http::serve(listener, state, shutdown_signal()).await?;
-        service.close().await;
-        tracing::info!("stopped");
-        Ok(())
-    })
+    let result = runtime.block_on(serve(args));
+    // A training thread may still be computing a result that is no longer wanted.
+    runtime.shutdown_timeout(Duration::from_millis(200));
+    tracing::info!("stopped");
+    result
+}
+
+async fn serve(args: &ServeArgs) -> Result<()> {
+    let mut config = ServiceConfig::new(args.data.url()?);
+    config.rate_per_s = args.rate_per_s;
+    config.rate_burst = args.rate_burst;
+    config.cpu_queue = args.cpu_queue;
+    config.model_cache = args.model_cache;
+    if let Some(workers) = args.cpu_workers {
+        config.cpu_workers = workers;
+    }
+    config.job_lease_ms = (args.job_lease_s * 1000.0).max(100.0) as i64;
+    config.job_poll_ms = args.job_poll_ms.max(10);
+    if let Some(restarts) = args.train_restarts {
+        config.train.restarts = restarts.max(1);
+    }
+    config.bootstrap_admin_key = std::env::var("GAITKEEPER_ADMIN_KEY").ok();
+    if let Some(threshold) = args.threshold {
+        anyhow::ensure!(threshold.is_finite(), "--threshold must be a finite number");
+        config.threshold = threshold;
+    }
+    if let Some(speed) = args.min_speed_m_s {
+        anyhow::ensure!(
+            speed.is_finite() && speed >= 0.0,
+            "--min-speed-m-s must be a number >= 0"
+        );
+        config.min_speed_m_s = speed;
+    }
+    config.walks.max_request_bytes = args.max_decompressed_mib.max(1) << 20;
+    config.max_samples_per_subject = args.max_samples.max(1);
+    config.max_generated_frames = args.max_generated_frames.max(1);
+    config.auth_failures_per_s = args.auth_failures_per_s.max(0.0);
+    config.db_connections = args.db_connections.max(2);
+    config.bundle_key = args.bundle_key.clone();
+    config.trusted_bundle_keys = args.trusted_bundle_keys.clone();
+    let request_timeout = Duration::from_secs(args.request_timeout_s.max(1));
+    config.idempotency_lease_ms = (request_timeout.as_millis() as i64).saturating_add(5_000);
+    let service = Service::open(config)
+        .await
+        .context("cannot open the store")?;
+    if service.keys().is_empty() {
+        tracing::warn!(
+            "no API key exists: create one with `gaitkeeper keys create --scope admin` \
+             or start with GAITKEEPER_ADMIN_KEY"
+        );
+    }
+    let http = HttpConfig {
+        max_upload_bytes: args.max_upload_mib << 20,
+        request_timeout,
+        max_connections: args.max_connections.max(1),
+        header_read_timeout: Duration::from_secs(args.header_timeout_s.max(1)),
+        write_timeout: Duration::from_secs(args.write_timeout_s.max(1)),
+        idle_timeout: Duration::from_secs(args.idle_timeout_s.max(1)),
+        ..HttpConfig::default()
+    };
+    let listener = tokio::net::TcpListener::bind(&args.bind)
+        .await
+        .with_context(|| format!("cannot listen on {}", args.bind))?;
+    tracing::info!(address = %listener.local_addr()?, "listening");
+    let state = AppState::new(service.clone(), http);
+    http::serve(listener, state, shutdown_signal()).await?;
+    service.close().await;
+    Ok(())
 }
 
 /// Arguments of `openapi`.

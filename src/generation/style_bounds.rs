@@ -37,7 +37,10 @@ fn within(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), GenerationErr
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(implausible(field, format!("{value} is outside {lo} to {hi}")))
+        Err(implausible(
+            field,
+            format!("{value:?} is outside {lo:?} to {hi:?}"),
+        ))
     }
 }
 
@@ -57,19 +60,31 @@ fn check_series(
     if series.coefficients.len() != channels {
         return Err(implausible(
             field,
-            format!("{} channels, expected {channels}", series.coefficients.len()),
+            format!(
+                "{} channels, expected {channels}",
+                series.coefficients.len()
+            ),
         ));
     }
     for (c, coefficients) in series.coefficients.iter().enumerate() {
         if coefficients.len() != 1 + 2 * harmonics {
             return Err(implausible(
                 format!("{field}.coefficients[{c}]"),
-                format!("{} terms, expected {}", coefficients.len(), 1 + 2 * harmonics),
+                format!(
+                    "{} terms, expected {}",
+                    coefficients.len(),
+                    1 + 2 * harmonics
+                ),
             ));
         }
         let limit = bound(c);
         for (i, &value) in coefficients.iter().enumerate() {
-            within(&format!("{field}.coefficients[{c}][{i}]"), value, -limit, limit)?;
+            within(
+                &format!("{field}.coefficients[{c}][{i}]"),
+                value,
+                -limit,
+                limit,
+            )?;
         }
     }
     Ok(())
@@ -107,8 +122,8 @@ impl GaitStyle {
                 format!("{} durations for {n_states} states", self.durations.len()),
             ));
         }
-        let longest = ((MAX_STATE_SECONDS * self.frame_rate_hz).round() as usize)
-            .clamp(1, MAX_STATE_FRAMES);
+        let longest =
+            ((MAX_STATE_SECONDS * self.frame_rate_hz).round() as usize).clamp(1, MAX_STATE_FRAMES);
         for (state, duration) in self.durations.iter().enumerate() {
             let field = format!("durations[{state}]");
             if !(1..=longest).contains(&duration.min_frames)
@@ -198,9 +213,7 @@ impl GaitStyle {
         {
             return Err(implausible(
                 "paper_root",
-                format!(
-                    "start, per_frame and mean need the same length (at most {MAX_ROOT_DOFS})"
-                ),
+                format!("start, per_frame and mean need the same length (at most {MAX_ROOT_DOFS})"),
             ));
         }
         for (j, ((&start, &step), &mean)) in paper

@@ -2,13 +2,14 @@
 
 use super::AppState;
 use super::error::ApiError;
-use crate::service::{Principal, ServiceError};
-use axum::extract::FromRequestParts;
+use crate::service::Principal;
+use axum::extract::{ConnectInfo, FromRequestParts};
 use axum::http::header::AUTHORIZATION;
 use axum::http::request::Parts;
+use std::net::SocketAddr;
 
 /// The caller, authenticated by `Authorization: Bearer <key>` (never a URL parameter) and
-/// charged one token of its rate limit.
+/// charged one token of its rate limit; a failure is charged to the client's address.
 #[derive(Debug, Clone)]
 pub struct Auth(pub Principal);
 
@@ -16,18 +17,21 @@ impl FromRequestParts<AppState> for Auth {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
-        let header = parts
+        let client = parts
+            .extensions
+            .get::<ConnectInfo<SocketAddr>>()
+            .map(|info| info.0.ip());
+        let token = parts
             .headers
             .get(AUTHORIZATION)
             .and_then(|value| value.to_str().ok())
-            .ok_or(ServiceError::Unauthenticated)?;
-        let (scheme, token) = header
-            .split_once(' ')
-            .ok_or(ServiceError::Unauthenticated)?;
-        if !scheme.eq_ignore_ascii_case("bearer") {
-            return Err(ServiceError::Unauthenticated.into());
-        }
-        let principal = state.service.authenticate(token.trim()).await?;
+            .and_then(|header| header.split_once(' '))
+            .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
+            .map(|(_, token)| token.trim().to_string());
+        let Some(token) = token else {
+            return Err(state.service.authentication_failed(client).into());
+        };
+        let principal = state.service.authenticate(&token, client).await?;
         tracing::Span::current().record("key_id", principal.key_id.as_str());
         Ok(Auth(principal))
     }

@@ -86,6 +86,10 @@ impl Problem {
             StatusCode::NOT_ACCEPTABLE => ("not-acceptable", "Not acceptable"),
             StatusCode::UNPROCESSABLE_ENTITY => ("invalid-request", "Invalid request"),
             StatusCode::BAD_REQUEST => ("bad-request", "Bad request"),
+            StatusCode::URI_TOO_LONG => ("uri-too-long", "Request line too long"),
+            StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE => {
+                ("headers-too-large", "Request headers too large")
+            }
             StatusCode::UNAUTHORIZED => ("unauthenticated", "Authentication required"),
             StatusCode::SERVICE_UNAVAILABLE => ("unavailable", "Service unavailable"),
             s if s.is_server_error() => ("internal", "Internal server error"),
@@ -208,6 +212,12 @@ pub fn problem_for(error: &ServiceError) -> Problem {
             S::CONFLICT,
             "idempotency-in-flight",
             "Request in progress",
+            error,
+        ),
+        E::PayloadTooLarge(_) => problem(
+            S::PAYLOAD_TOO_LARGE,
+            "payload-too-large",
+            "Request body too large",
             error,
         ),
         E::Unavailable(_) => problem(

@@ -1,14 +1,14 @@
 //! `POST /v1/subjects/{id}/generate`: a new walk in the subject's style, streamed as produced.
 //!
-//! The response is chunked: AMC (default), BVH or NDJSON joint positions, written frame by frame on
-//! the CPU pool. An error after the first byte ends the stream early (the client sees a truncated
-//! body, which our readers report as an incomplete frame).
+//! The walk is generated and encoded on the CPU pool (its length is bounded), then sent in
+//! chunks: AMC (default), BVH or NDJSON joint positions. No worker waits for the client; a client
+//! that stops reading has its connection closed after the write timeout.
 
 use super::AppState;
 use super::auth::Auth;
 use super::error::{ApiResult, Problem};
 use crate::generation::Method;
-use crate::service::{GenerateRequest, Scope, WalkFormat};
+use crate::service::{GenerateRequest, Scope, ServiceError, WalkFormat};
 use axum::Json;
 use axum::body::Body;
 use axum::extract::{Path, State};
@@ -18,6 +18,13 @@ use serde::Deserialize;
 use utoipa::ToSchema;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
+
+/// Bytes per chunk sent to the client.
+const CHUNK_BYTES: usize = 16 * 1024;
+
+/// Largest seed: integers beyond 2^53 − 1 are not exact in JSON clients that read numbers as
+/// doubles.
+const MAX_SEED: u64 = (1 << 53) - 1;
 
 /// Generation routes.
 pub fn router() -> OpenApiRouter<AppState> {
@@ -55,8 +62,9 @@ struct GenerateBody {
     /// Gait cycles, 1 to 50 (default 4).
     #[schema(minimum = 1, maximum = 50)]
     cycles: Option<u32>,
-    /// Seed of the sampler (default 0): the same seed gives the same walk.
-    #[schema(minimum = 0)]
+    /// Seed of the sampler (default 0): the same seed gives the same walk. At most 2^53 − 1,
+    /// so every JSON client can write it exactly.
+    #[schema(minimum = 0, maximum = 9007199254740991_i64)]
     seed: Option<u64>,
     /// Generator (default `default`).
     method: Option<GenerationMethod>,
@@ -68,8 +76,8 @@ struct GenerateBody {
     params(("subject_id" = String, Path)),
     request_body = GenerateBody,
     responses(
-        (status = 200, description = "The walk, streamed frame by frame (chunked); errors after the start travel as a trailing comment/event",
-            content(("text/plain"), ("application/x-ndjson"))),
+        (status = 200, description = "The walk, sent in chunks: AMC (text/plain), BVH or NDJSON joint positions",
+            content(("text/plain"), ("application/x-bvh"), ("application/x-ndjson"))),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The subject has no model yet", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid options", body = Problem, content_type = "application/problem+json"),
@@ -94,9 +102,13 @@ async fn generate(
         None if accept.contains("application/x-ndjson") => WalkFormat::Ndjson,
         None => WalkFormat::Amc,
     };
+    let seed = body.seed.unwrap_or(0);
+    if seed > MAX_SEED {
+        return Err(ServiceError::invalid("seed", "an integer from 0 to 9007199254740991").into());
+    }
     let request = GenerateRequest {
         cycles: body.cycles.unwrap_or(4) as usize,
-        seed: body.seed.unwrap_or(0),
+        seed,
         method: match body.method.unwrap_or_default() {
             GenerationMethod::Default => Method::Default,
             GenerationMethod::Paper => Method::Paper,
@@ -107,15 +119,23 @@ async fn generate(
         .service
         .generate_walk(&who, &subject_id, request)
         .await?;
-    let chunks = futures_util::stream::unfold(stream.chunks, |mut receiver| async move {
-        receiver.recv().await.map(|chunk| (chunk, receiver))
+    let body = stream.body;
+    let chunks = (0..body.len().div_ceil(CHUNK_BYTES)).map(move |i| {
+        let end = ((i + 1) * CHUNK_BYTES).min(body.len());
+        Ok::<_, std::convert::Infallible>(body.slice(i * CHUNK_BYTES..end))
     });
-    let mut response = Response::new(Body::from_stream(chunks));
+    let mut response = Response::new(Body::from_stream(futures_util::stream::iter(chunks)));
     let headers = response.headers_mut();
     headers.insert(
         header::CONTENT_TYPE,
         HeaderValue::from_static(format.content_type()),
     );
+    if let Ok(value) = HeaderValue::from_str(&format!(
+        "attachment; filename=\"generated.{}\"",
+        format.extension()
+    )) {
+        headers.insert(header::CONTENT_DISPOSITION, value);
+    }
     headers.insert("x-model-version", HeaderValue::from(stream.model_version));
     headers.insert("x-frame-count", HeaderValue::from(stream.frames as u64));
     Ok(response)

@@ -3,10 +3,11 @@
 use super::AppState;
 use super::auth::{Auth, RequestId};
 use super::error::{ApiResult, Problem};
-use crate::service::{KeyInfo, NewKey, Scope, ServiceError, rfc3339};
+use super::idempotent::{self, Created};
+use crate::service::{Fingerprint, KeyInfo, NewKey, Scope, ServiceError, rfc3339};
 use axum::Json;
 use axum::extract::{Path, Query, State};
-use axum::http::StatusCode;
+use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
@@ -66,15 +67,17 @@ impl From<KeyInfo> for KeyView {
 struct KeyCreated {
     #[serde(flatten)]
     info: KeyView,
-    /// The secret: send as `Authorization: Bearer <key>`.
-    key: String,
+    /// The secret: send as `Authorization: Bearer <key>`. Absent when an Idempotency-Key
+    /// replays the creation: the secret is never kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    key: Option<String>,
 }
 
 impl From<NewKey> for KeyCreated {
     fn from(k: NewKey) -> Self {
         KeyCreated {
             info: k.info.into(),
-            key: k.secret,
+            key: Some(k.secret),
         }
     }
 }
@@ -91,7 +94,7 @@ fn admin(who: &crate::service::Principal) -> Result<(), ServiceError> {
 #[utoipa::path(post, path = "/v1/keys", tag = "admin", request_body = NewKeyBody,
     params(("Idempotency-Key" = Option<String>, Header, description = "Makes retries safe")),
     responses(
-        (status = 201, description = "Created; the secret is shown once", body = KeyCreated),
+        (status = 201, description = "Created; the secret is shown once (a replay by Idempotency-Key describes the key without it)", body = KeyCreated),
         (status = 403, description = "Not an admin key", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid fields", body = Problem, content_type = "application/problem+json"),
     ),
@@ -100,29 +103,47 @@ async fn create_key(
     State(state): State<AppState>,
     Auth(who): Auth,
     request_id: RequestId,
+    headers: HeaderMap,
     Json(body): Json<NewKeyBody>,
 ) -> ApiResult<Response> {
     admin(&who)?;
-    let name = body.name.trim();
-    if name.is_empty() || name.len() > 100 || name.chars().any(char::is_control) {
+    let name = body.name.trim().to_string();
+    if name.is_empty() || name.chars().count() > 100 || name.chars().any(char::is_control) {
         return Err(ServiceError::invalid("name", "1 to 100 printable characters").into());
     }
-    let key = state
-        .service
-        .keys()
-        .create(state.service.store(), name, &body.scopes)
-        .await?;
-    state
-        .service
-        .audit(
-            &who.key_id,
-            "key.create",
-            None,
-            request_id.as_deref(),
-            &format!("key={}", key.info.id),
-        )
-        .await;
-    Ok((StatusCode::CREATED, Json(KeyCreated::from(key))).into_response())
+    let mut scopes = body.scopes.clone();
+    scopes.sort();
+    scopes.dedup();
+    let mut fingerprint = Fingerprint::new("POST /v1/keys").field("name", name.as_bytes());
+    for scope in &scopes {
+        fingerprint = fingerprint.field("scope", scope.as_str().as_bytes());
+    }
+    let key = idempotent::key_of(&headers);
+    idempotent::run(&state, &who, key, fingerprint, None, || async {
+        let key = state
+            .service
+            .keys()
+            .create(state.service.store(), &name, &scopes)
+            .await?;
+        state
+            .service
+            .audit(
+                &who.key_id,
+                "key.create",
+                None,
+                request_id.as_deref(),
+                &format!("key={}", key.info.id),
+            )
+            .await;
+        let mut created = KeyCreated::from(key);
+        let answer = Created::json(StatusCode::CREATED, &created);
+        created.key = None;
+        Ok(Created {
+            replay_body: Some(serde_json::to_vec(&created).unwrap_or_default()),
+            ..answer
+        })
+    })
+    .await
 }
 
 #[utoipa::path(get, path = "/v1/keys", tag = "admin",
@@ -185,7 +206,7 @@ struct RotateQuery {
     params(("key_id" = String, Path), RotateQuery),
     responses(
         (status = 201, description = "A new key with the same scopes; the old one expires after the grace period", body = KeyCreated),
-        (status = 404, description = "No such live key", body = Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such live key (revoked and expired keys cannot be rotated)", body = Problem, content_type = "application/problem+json"),
     ),
     security(("bearer" = ["admin"])))]
 async fn rotate_key(

@@ -1,15 +1,13 @@
 //! Cross-cutting layers: request ids, per-route metrics, problem+json for framework errors,
-//! Idempotency-Key replay.
+//! request size limits, security and cache headers.
 
 use super::AppState;
-use super::error::{PROBLEM_JSON, Problem, problem_for};
-use crate::service::{IdempotencyOutcome, StoredAnswer, hash_key};
-use axum::body::{Body, to_bytes};
+use super::error::{PROBLEM_JSON, Problem};
+use axum::body::to_bytes;
 use axum::extract::{MatchedPath, Request, State};
 use axum::http::{HeaderName, HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
-use sha2::{Digest, Sha256};
 use std::time::Instant;
 use tower_http::request_id::{MakeRequestId, RequestId};
 
@@ -99,94 +97,82 @@ pub async fn problem_responses(request: Request, next: Next) -> Response {
     fresh
 }
 
-/// Header naming an idempotency key.
-pub const IDEMPOTENCY_KEY: &str = "idempotency-key";
+/// Refuses a request whose target or header block exceeds the configured sizes, as problem+json
+/// (hyper itself only stops far larger ones).
+pub async fn request_limits(
+    State(state): State<AppState>,
+    request: Request,
+    next: Next,
+) -> Response {
+    let target = request
+        .uri()
+        .path_and_query()
+        .map_or(0, |p| p.as_str().len());
+    if target > state.config.max_uri_bytes {
+        return Problem::for_status(StatusCode::URI_TOO_LONG)
+            .detail(format!(
+                "the request target has {target} bytes; at most {} are accepted",
+                state.config.max_uri_bytes
+            ))
+            .into_response();
+    }
+    let headers: usize = request
+        .headers()
+        .iter()
+        .map(|(name, value)| name.as_str().len() + value.len() + 4)
+        .sum();
+    if headers > state.config.max_header_bytes {
+        return Problem::for_status(StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE)
+            .detail(format!(
+                "the request headers have {headers} bytes; at most {} are accepted",
+                state.config.max_header_bytes
+            ))
+            .into_response();
+    }
+    next.run(request).await
+}
 
-/// Replays the stored answer of a creating call sent again with the same `Idempotency-Key` by the
-/// same credentials; refuses the key with another request. Only successful answers are stored.
-pub async fn idempotency(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    let Some(key) = request
-        .headers()
-        .get(IDEMPOTENCY_KEY)
-        .and_then(|v| v.to_str().ok())
-        .map(str::to_string)
-    else {
-        return next.run(request).await;
+/// The policy of every response other than the console's and the docs page's: nothing may load
+/// from it, and nothing may frame it.
+const API_POLICY: &str = "default-src 'none'; frame-ancestors 'none'";
+
+/// The docs page's policy: its own scripts and styles (Swagger UI sets styles from script and
+/// uses data: icons), nothing from elsewhere, no framing.
+const DOCS_POLICY: &str = "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; \
+    img-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'; \
+    form-action 'self'; frame-ancestors 'none'";
+
+/// Security headers on every response: a Content-Security-Policy (the console sets its own),
+/// no MIME sniffing, no framing, no referrer; and `Cache-Control: no-store` on every API answer
+/// (keys, decisions, walks and templates must not sit in caches) unless the route set one.
+pub async fn security_headers(request: Request, next: Next) -> Response {
+    let path = request.uri().path().to_string();
+    let mut response = next.run(request).await;
+    let headers = response.headers_mut();
+    let policy = if path == "/docs" || path.starts_with("/docs/") {
+        DOCS_POLICY
+    } else {
+        API_POLICY
     };
-    let Some(credentials) = request
-        .headers()
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .map(hash_key)
-    else {
-        return next.run(request).await;
-    };
-    let (parts, body) = request.into_parts();
-    let limit = state.config.max_upload_bytes;
-    let bytes = match to_bytes(body, limit).await {
-        Ok(bytes) => bytes,
-        Err(_) => return Problem::for_status(StatusCode::PAYLOAD_TOO_LARGE).into_response(),
-    };
-    let mut hasher = Sha256::new();
-    hasher.update(parts.method.as_str().as_bytes());
-    hasher.update(b" ");
-    hasher.update(parts.uri.to_string().as_bytes());
-    if let Some(ct) = parts.headers.get(header::CONTENT_TYPE) {
-        // Multipart boundaries differ between retries of the same upload: hash the type only.
-        let ct = ct.to_str().unwrap_or_default();
-        hasher.update(ct.split(';').next().unwrap_or_default().as_bytes());
+    if !headers.contains_key(header::CONTENT_SECURITY_POLICY) {
+        headers.insert(
+            header::CONTENT_SECURITY_POLICY,
+            HeaderValue::from_static(policy),
+        );
     }
-    hasher.update(b"\n");
-    hasher.update(&bytes);
-    let fingerprint = crate::service::hash_key(&format!("{:x}", hasher.finalize()));
-    match state
-        .service
-        .idempotency_claim(&credentials, &key, &fingerprint)
-        .await
-    {
-        Ok(IdempotencyOutcome::Replay(answer)) => {
-            let status = StatusCode::from_u16(answer.status).unwrap_or(StatusCode::OK);
-            let mut response = (status, answer.body).into_response();
-            if let Ok(value) = HeaderValue::from_str(&answer.content_type) {
-                response.headers_mut().insert(header::CONTENT_TYPE, value);
-            }
-            response
-                .headers_mut()
-                .insert("idempotent-replayed", HeaderValue::from_static("true"));
-            return response;
-        }
-        Ok(IdempotencyOutcome::Proceed) => {}
-        Err(error) => return problem_for(&error).into_response(),
+    headers.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    headers.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
+    if !headers.contains_key(header::REFERRER_POLICY) {
+        headers.insert(
+            header::REFERRER_POLICY,
+            HeaderValue::from_static("no-referrer"),
+        );
     }
-    let response = next
-        .run(Request::from_parts(parts, Body::from(bytes)))
-        .await;
-    if !response.status().is_success() {
-        if let Err(error) = state.service.idempotency_release(&credentials, &key).await {
-            tracing::error!(%error, "idempotency key could not be released");
-        }
-        return response;
+    if path.starts_with("/v1/") && !headers.contains_key(header::CACHE_CONTROL) {
+        headers.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
     }
-    let (parts, body) = response.into_parts();
-    let Ok(bytes) = to_bytes(body, 8 << 20).await else {
-        return Problem::for_status(StatusCode::INTERNAL_SERVER_ERROR).into_response();
-    };
-    let answer = StoredAnswer {
-        status: parts.status.as_u16(),
-        content_type: parts
-            .headers
-            .get(header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("application/json")
-            .to_string(),
-        body: bytes.to_vec(),
-    };
-    if let Err(error) = state
-        .service
-        .idempotency_complete(&credentials, &key, &answer)
-        .await
-    {
-        tracing::error!(%error, "idempotent answer could not be stored");
-    }
-    Response::from_parts(parts, Body::from(bytes))
+    response
 }

@@ -6,14 +6,19 @@
 
 mod auth;
 mod bundles;
+mod connection;
 mod console;
 mod error;
 mod generate;
+mod idempotent;
 mod keys;
 mod middleware;
+mod models;
 mod ops;
 mod positions;
 mod recognition;
+mod server;
+mod skeleton;
 mod subjects;
 mod training;
 mod upload;
@@ -26,7 +31,6 @@ use axum::extract::DefaultBodyLimit;
 use axum::http::StatusCode;
 use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
 use std::future::Future;
-use std::net::SocketAddr;
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tower_http::catch_panic::CatchPanicLayer;
@@ -50,6 +54,20 @@ pub struct HttpConfig {
     pub max_json_bytes: usize,
     /// Time to produce response headers. Default 60 s.
     pub request_timeout: Duration,
+    /// Time a client has to send a request's headers (also how long an idle keep-alive
+    /// connection stays open). Default 15 s.
+    pub header_read_timeout: Duration,
+    /// Time a connection may make no progress at all while the server waits to read. Default
+    /// 120 s.
+    pub idle_timeout: Duration,
+    /// Time a client may leave a response unread before its connection is closed. Default 30 s.
+    pub write_timeout: Duration,
+    /// Connections open at once; beyond, a connection is answered 503 and closed. Default 1024.
+    pub max_connections: usize,
+    /// Longest request target (path and query), bytes. Default 8 KiB.
+    pub max_uri_bytes: usize,
+    /// Largest request header block, bytes. Default 32 KiB.
+    pub max_header_bytes: usize,
 }
 
 impl Default for HttpConfig {
@@ -59,6 +77,12 @@ impl Default for HttpConfig {
             max_bundle_bytes: 16 << 20,
             max_json_bytes: 64 << 10,
             request_timeout: Duration::from_secs(60),
+            header_read_timeout: Duration::from_secs(15),
+            idle_timeout: Duration::from_secs(120),
+            write_timeout: Duration::from_secs(30),
+            max_connections: 1024,
+            max_uri_bytes: 8 << 10,
+            max_header_bytes: 32 << 10,
         }
     }
 }
@@ -201,6 +225,7 @@ fn routes(config: &HttpConfig) -> OpenApiRouter<AppState> {
         .merge(with_limit(bundles::router(), config.max_bundle_bytes))
         .merge(with_limit(keys::router(), json))
         .merge(with_limit(positions::router(), config.max_upload_bytes))
+        .merge(with_limit(skeleton::router(), config.max_upload_bytes))
         .merge(ops::router())
 }
 
@@ -227,17 +252,18 @@ pub fn app(state: AppState) -> Router {
         .merge(SwaggerUi::new("/docs").url("/openapi.json", api))
         .merge(console::router())
         .fallback(not_found)
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            middleware::idempotency,
-        ))
         .layer(axum::middleware::from_fn(middleware::record_metrics))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
             timeout,
         ))
         .layer(CatchPanicLayer::new())
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            middleware::request_limits,
+        ))
         .layer(axum::middleware::from_fn(middleware::problem_responses))
+        .layer(axum::middleware::from_fn(middleware::security_headers))
         .layer(
             TraceLayer::new_for_http().make_span_with(|request: &axum::http::Request<_>| {
                 // Route template only: paths carry subject ids, and nothing biometric is logged.
@@ -265,7 +291,7 @@ pub fn app(state: AppState) -> Router {
 }
 
 /// Serves until `shutdown` resolves, then stops accepting, reports not ready, and finishes the
-/// requests and streams in flight.
+/// requests and streams in flight. Connections are bounded as [`HttpConfig`] says.
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,
@@ -283,6 +309,11 @@ pub async fn serve(
                 if let Err(error) = service.refresh_keys().await {
                     tracing::error!(%error, "key refresh failed");
                 }
+                if ticks % 10 == 1
+                    && let Err(error) = service.prune_idempotency().await
+                {
+                    tracing::error!(%error, "idempotency records could not be pruned");
+                }
                 if ticks % 120 != 1 {
                     continue;
                 }
@@ -296,13 +327,10 @@ pub async fn serve(
             }
         }
     });
+    let config = state.config.clone();
     let app = app(state);
     let draining = service.clone();
-    let result = axum::serve(
-        listener,
-        app.into_make_service_with_connect_info::<SocketAddr>(),
-    )
-    .with_graceful_shutdown(async move {
+    let result = server::run(listener, app, &config, async move {
         shutdown.await;
         draining.set_draining();
         tracing::info!("shutting down: finishing requests in flight");

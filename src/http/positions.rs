@@ -3,9 +3,9 @@
 use super::AppState;
 use super::auth::Auth;
 use super::error::Problem;
-use super::upload::{UploadRejection, WalkForm, read_walk_parts};
+use super::upload::{UploadRejection, WalkForm, WalkUpload};
 use crate::service::ServiceError;
-use axum::extract::{Multipart, State};
+use axum::extract::State;
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use utoipa_axum::router::OpenApiRouter;
@@ -28,15 +28,15 @@ pub fn router() -> OpenApiRouter<AppState> {
             `[[x, y, z] per joint]` line per frame. Nothing is stored; any valid key may ask.",
             content_type = "application/x-ndjson"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Unreadable walk (with line/column)", body = Problem, content_type = "application/problem+json"),
     ),
     security(("bearer" = [])))]
 async fn positions(
     State(state): State<AppState>,
     Auth(who): Auth,
-    multipart: Multipart,
+    WalkUpload(mut parts): WalkUpload,
 ) -> Result<Response, UploadRejection> {
-    let mut parts = read_walk_parts(multipart).await?;
     let asf = parts
         .asf
         .take()

@@ -3,11 +3,11 @@
 use super::AppState;
 use super::auth::{Auth, RequestId};
 use super::error::Problem;
-use super::upload::{UploadRejection, WalkForm, read_walk_parts};
+use super::upload::{UploadRejection, WalkForm, WalkParts, WalkUpload};
 use crate::recognition::{Decision, UnknownReason};
 use crate::service::{IdentifyRequest, RankedCandidate, ServiceError};
 use axum::Json;
-use axum::extract::{Multipart, Path, Query, State};
+use axum::extract::{Path, Query, State};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
@@ -26,10 +26,13 @@ struct JudgeQuery {
     /// Candidates returned, 1 to 100 (default 5).
     #[param(minimum = 1, maximum = 100)]
     top_k: Option<usize>,
-    /// Override of the decision threshold on the normalised score (default -2.5).
+    /// A stricter decision threshold on the normalised score than the deployment's (default
+    /// -2.5); a looser one needs an admin key (403 otherwise).
+    #[param(minimum = -1000000, maximum = 1000000)]
     threshold: Option<f64>,
-    /// Override of the quality gate's walking-speed floor in m/s (0 for treadmills; default 0.1).
-    #[param(minimum = 0)]
+    /// A higher walking-speed floor of the quality gate in m/s than the deployment's (default
+    /// 0.1); a lower one (0 for treadmills) needs an admin key.
+    #[param(minimum = 0, maximum = 100)]
     min_speed_m_s: Option<f64>,
 }
 
@@ -126,11 +129,7 @@ struct VerifyView {
     pipeline: String,
 }
 
-async fn probe(
-    multipart: Multipart,
-    query: &JudgeQuery,
-) -> Result<IdentifyRequest, UploadRejection> {
-    let mut parts = read_walk_parts(multipart).await?;
+fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, UploadRejection> {
     if parts.amcs.len() != 1 {
         return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
     }
@@ -149,7 +148,9 @@ async fn probe(
         description = "The probe walk: `asf` and `amc` (plain or gzip)"),
     responses(
         (status = 200, description = "Decision, threshold, top candidates", body = IdentifyView),
+        (status = 403, description = "A looser threshold or speed floor than the deployment's, without an admin key", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Unreadable walk (with line/column), layout mismatch, or too short", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "Saturated", body = Problem, content_type = "application/problem+json"),
     ),
@@ -159,9 +160,9 @@ async fn identify(
     Auth(who): Auth,
     request_id: RequestId,
     Query(query): Query<JudgeQuery>,
-    multipart: Multipart,
+    WalkUpload(parts): WalkUpload,
 ) -> Result<Json<IdentifyView>, UploadRejection> {
-    let request = probe(multipart, &query).await?;
+    let request = probe(parts, &query)?;
     let r = state
         .service
         .identify(&who, request, request_id.as_deref())
@@ -193,7 +194,9 @@ async fn identify(
         (status = 200, description = "Accepted or not, with the claimed subject's scores", body = VerifyView),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "The subject has no model yet", body = Problem, content_type = "application/problem+json"),
+        (status = 403, description = "A looser threshold or speed floor than the deployment's, without an admin key", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Unreadable walk or layout mismatch", body = Problem, content_type = "application/problem+json"),
     ),
     security(("bearer" = ["identify"])))]
@@ -203,9 +206,9 @@ async fn verify(
     request_id: RequestId,
     Path(subject_id): Path<String>,
     Query(query): Query<JudgeQuery>,
-    multipart: Multipart,
+    WalkUpload(parts): WalkUpload,
 ) -> Result<Json<VerifyView>, UploadRejection> {
-    let request = probe(multipart, &query).await?;
+    let request = probe(parts, &query)?;
     let v = state
         .service
         .verify(&who, &subject_id, request, request_id.as_deref())

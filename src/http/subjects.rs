@@ -3,14 +3,16 @@
 use super::AppState;
 use super::auth::{Auth, RequestId};
 use super::error::{ApiResult, Problem, problem_for};
-use super::upload::{UploadRejection, WalkForm, read_walk_parts};
-use crate::service::{CreateSubject, Quality, SampleUpload, rfc3339};
-use crate::store::{ModelRow, SampleRow, SubjectRow};
+use super::idempotent::{self, Created};
+use super::upload::{UploadRejection, WalkForm, WalkUpload};
+use crate::service::{CreateSubject, Fingerprint, Quality, SampleUpload, Scope, rfc3339};
+use crate::store::{SampleRow, SubjectRow};
 use axum::Json;
-use axum::extract::{Multipart, Path, Query, State};
-use axum::http::{StatusCode, header};
-use axum::response::{IntoResponse, Response};
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::Response;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use utoipa::{IntoParams, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -20,9 +22,7 @@ pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(create_subject, list_subjects))
         .routes(routes!(get_subject, delete_subject))
-        .routes(routes!(list_models))
-        .routes(routes!(get_model))
-        .routes(routes!(activate_model))
+        .merge(super::models::router())
 }
 
 /// Sample routes (their own body limit).
@@ -129,28 +129,48 @@ async fn create_subject(
     State(state): State<AppState>,
     Auth(who): Auth,
     request_id: RequestId,
+    headers: HeaderMap,
     Json(body): Json<NewSubjectBody>,
 ) -> ApiResult<Response> {
-    let row = state
-        .service
-        .create_subject(
-            &who,
-            CreateSubject {
-                id: body.id,
-                display_name: body.display_name,
-                consent_ref: body.consent_ref,
-                retain_until: body.retain_until,
-            },
-            request_id.as_deref(),
-        )
-        .await?;
-    let location = format!("/v1/subjects/{}", row.id);
-    Ok((
-        StatusCode::CREATED,
-        [(header::LOCATION, location)],
-        Json(SubjectView::from(row)),
+    who.require(Scope::Enroll)?;
+    let fingerprint = Fingerprint::new("POST /v1/subjects")
+        .field("id", body.id.as_bytes())
+        .field("display_name", body.display_name.as_bytes())
+        .field("consent_ref", body.consent_ref.as_bytes())
+        .optional(
+            "retain_until",
+            body.retain_until.as_deref().map(str::as_bytes),
+        );
+    let key = idempotent::key_of(&headers);
+    let subject_id = body.id.clone();
+    idempotent::run(
+        &state,
+        &who,
+        key,
+        fingerprint,
+        Some(&subject_id),
+        || async {
+            let row = state
+                .service
+                .create_subject(
+                    &who,
+                    CreateSubject {
+                        id: body.id,
+                        display_name: body.display_name,
+                        consent_ref: body.consent_ref,
+                        retain_until: body.retain_until,
+                    },
+                    request_id.as_deref(),
+                )
+                .await?;
+            let location = format!("/v1/subjects/{}", row.id);
+            let id = row.id.clone();
+            Ok(Created::json(StatusCode::CREATED, &SubjectView::from(row))
+                .at(location)
+                .about(&id))
+        },
     )
-        .into_response())
+    .await
 }
 
 #[utoipa::path(get, path = "/v1/subjects", tag = "subjects", params(ListQuery),
@@ -278,7 +298,9 @@ struct SampleList {
     responses(
         (status = 201, description = "At least one sample stored; per-file results", body = UploadResult),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
-        (status = 413, description = "Body too large", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "No skeleton to read the walks with, or the subject has as many samples as it may", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Body too large, or its files decompress to more than the request's budget", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "No file could be stored; `line`/`column` locate the error", body = Problem, content_type = "application/problem+json"),
     ),
     security(("bearer" = ["enroll"])))]
@@ -287,22 +309,58 @@ async fn upload_samples(
     Auth(who): Auth,
     request_id: RequestId,
     Path(subject_id): Path<String>,
-    multipart: Multipart,
+    headers: HeaderMap,
+    WalkUpload(parts): WalkUpload,
 ) -> Result<Response, UploadRejection> {
-    let parts = read_walk_parts(multipart).await?;
-    let outcome = state
-        .service
-        .upload_samples(
-            &who,
-            &subject_id,
-            SampleUpload {
-                asf: parts.asf,
-                amcs: parts.amcs,
-            },
-            request_id.as_deref(),
-        )
-        .await?;
-    let mut outcome = outcome;
+    who.require(Scope::Enroll)?;
+    // The meaningful content: the path, each part's name and its bytes' hash (not the raw
+    // multipart body, whose boundary changes on every retry).
+    let mut fingerprint = Fingerprint::new("POST /v1/subjects/{subject_id}/samples")
+        .field("subject", subject_id.as_bytes())
+        .optional(
+            "asf",
+            parts
+                .asf
+                .as_ref()
+                .map(|b| Sha256::digest(b).to_vec())
+                .as_deref(),
+        );
+    for (name, bytes) in &parts.amcs {
+        fingerprint = fingerprint
+            .field("amc", name.as_bytes())
+            .field("bytes", &Sha256::digest(bytes));
+    }
+    let key = idempotent::key_of(&headers);
+    let response = idempotent::run(
+        &state,
+        &who,
+        key,
+        fingerprint,
+        Some(&subject_id),
+        || async {
+            let outcome = state
+                .service
+                .upload_samples(
+                    &who,
+                    &subject_id,
+                    SampleUpload {
+                        asf: parts.asf,
+                        amcs: parts.amcs,
+                    },
+                    request_id.as_deref(),
+                )
+                .await?;
+            Ok(Created::json(StatusCode::CREATED, &upload_result(outcome)?).about(&subject_id))
+        },
+    )
+    .await?;
+    Ok(response)
+}
+
+/// The per-file results of an upload; an upload that stored nothing is the first file's error.
+fn upload_result(
+    mut outcome: crate::service::UploadOutcome,
+) -> Result<UploadResult, super::error::ApiError> {
     if outcome.created.is_empty() && !outcome.rejected.is_empty() {
         let (_, error) = outcome.rejected.remove(0);
         return Err(error.into());
@@ -326,7 +384,7 @@ async fn upload_samples(
             })
             .collect(),
     };
-    Ok((StatusCode::CREATED, Json(result)).into_response())
+    Ok(result)
 }
 
 #[utoipa::path(get, path = "/v1/subjects/{subject_id}/samples", tag = "samples",
@@ -365,99 +423,4 @@ async fn delete_sample(
         .delete_sample(&who, &subject_id, &sample_id, request_id.as_deref())
         .await?;
     Ok(StatusCode::NO_CONTENT)
-}
-
-/// One immutable model version.
-#[derive(Debug, Serialize, ToSchema)]
-struct ModelView {
-    subject_id: String,
-    version: i64,
-    /// Whether this version serves.
-    active: bool,
-    #[schema(format = DateTime)]
-    created_at: String,
-    /// Feature extraction and HMM settings that produced it.
-    pipeline: String,
-    /// Samples it was trained on.
-    sample_ids: Vec<String>,
-    /// The EM fit report.
-    #[schema(value_type = Object)]
-    fit_report: serde_json::Value,
-}
-
-fn model_view(row: ModelRow, active: Option<i64>) -> ModelView {
-    ModelView {
-        active: active == Some(row.version),
-        subject_id: row.subject_id,
-        version: row.version,
-        created_at: rfc3339(row.created_at),
-        pipeline: row.pipeline,
-        sample_ids: serde_json::from_str(&row.sample_ids).unwrap_or_default(),
-        fit_report: serde_json::from_str(&row.fit_report_json).unwrap_or_default(),
-    }
-}
-
-#[derive(Debug, Serialize, ToSchema)]
-struct ModelList {
-    active_version: Option<i64>,
-    models: Vec<ModelView>,
-}
-
-#[utoipa::path(get, path = "/v1/subjects/{subject_id}/models", tag = "models",
-    params(("subject_id" = String, Path)),
-    responses(
-        (status = 200, description = "Every version, oldest first", body = ModelList),
-        (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
-    ),
-    security(("bearer" = ["read"])))]
-async fn list_models(
-    State(state): State<AppState>,
-    Auth(who): Auth,
-    Path(subject_id): Path<String>,
-) -> ApiResult<Json<ModelList>> {
-    let (subject, rows) = state.service.models(&who, &subject_id).await?;
-    Ok(Json(ModelList {
-        active_version: subject.active_version,
-        models: rows
-            .into_iter()
-            .map(|r| model_view(r, subject.active_version))
-            .collect(),
-    }))
-}
-
-#[utoipa::path(get, path = "/v1/subjects/{subject_id}/models/{version}", tag = "models",
-    params(("subject_id" = String, Path), ("version" = i64, Path)),
-    responses(
-        (status = 200, description = "The version and its fit report", body = ModelView),
-        (status = 404, description = "No such version", body = Problem, content_type = "application/problem+json"),
-    ),
-    security(("bearer" = ["read"])))]
-async fn get_model(
-    State(state): State<AppState>,
-    Auth(who): Auth,
-    Path((subject_id, version)): Path<(String, i64)>,
-) -> ApiResult<Json<ModelView>> {
-    let (subject, row) = state.service.model(&who, &subject_id, version).await?;
-    Ok(Json(model_view(row, subject.active_version)))
-}
-
-#[utoipa::path(post, path = "/v1/subjects/{subject_id}/models/{version}/activate", tag = "models",
-    params(("subject_id" = String, Path), ("version" = i64, Path)),
-    responses(
-        (status = 200, description = "The version now serves", body = ModelView),
-        (status = 404, description = "No such version", body = Problem, content_type = "application/problem+json"),
-    ),
-    security(("bearer" = ["enroll"])))]
-async fn activate_model(
-    State(state): State<AppState>,
-    Auth(who): Auth,
-    request_id: RequestId,
-    Path((subject_id, version)): Path<(String, i64)>,
-) -> ApiResult<Json<ModelView>> {
-    state
-        .service
-        .activate_model(&who, &subject_id, version, request_id.as_deref())
-        .await?;
-    let (subject, row) = state.service.model(&who, &subject_id, version).await?;
-    Ok(Json(model_view(row, subject.active_version)))
 }

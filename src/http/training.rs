@@ -3,12 +3,13 @@
 use super::AppState;
 use super::auth::{Auth, RequestId};
 use super::error::{ApiResult, Problem};
-use crate::service::rfc3339;
+use super::idempotent::{self, Created};
+use crate::service::{Fingerprint, Scope, rfc3339};
 use crate::store::JobRow;
 use axum::Json;
 use axum::extract::{Path, State};
-use axum::http::{StatusCode, header};
-use axum::response::{IntoResponse, Response};
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::Response;
 use serde::Serialize;
 use utoipa::ToSchema;
 use utoipa_axum::router::OpenApiRouter;
@@ -71,18 +72,30 @@ async fn start_training(
     Auth(who): Auth,
     request_id: RequestId,
     Path(subject_id): Path<String>,
+    headers: HeaderMap,
 ) -> ApiResult<Response> {
-    let job = state
-        .service
-        .start_training(&who, &subject_id, request_id.as_deref())
-        .await?;
-    let location = format!("/v1/jobs/{}", job.id);
-    Ok((
-        StatusCode::ACCEPTED,
-        [(header::LOCATION, location)],
-        Json(JobView::from(job)),
+    who.require(Scope::Enroll)?;
+    let fingerprint = Fingerprint::new("POST /v1/subjects/{subject_id}/train")
+        .field("subject", subject_id.as_bytes());
+    let key = idempotent::key_of(&headers);
+    idempotent::run(
+        &state,
+        &who,
+        key,
+        fingerprint,
+        Some(&subject_id),
+        || async {
+            let job = state
+                .service
+                .start_training(&who, &subject_id, request_id.as_deref())
+                .await?;
+            let location = format!("/v1/jobs/{}", job.id);
+            Ok(Created::json(StatusCode::ACCEPTED, &JobView::from(job))
+                .at(location)
+                .about(&subject_id))
+        },
     )
-        .into_response())
+    .await
 }
 
 #[utoipa::path(get, path = "/v1/jobs/{job_id}", tag = "training",

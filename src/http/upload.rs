@@ -1,10 +1,11 @@
 //! Reading multipart uploads of walks: an optional `asf` part and one or more `amc` parts.
 
-use super::error::ApiError;
+use super::AppState;
+use super::error::{ApiError, Problem};
 use crate::service::ServiceError;
-use axum::extract::Multipart;
 use axum::extract::multipart::MultipartError;
-use axum::http::StatusCode;
+use axum::extract::{FromRequest, Multipart, Request};
+use axum::http::{StatusCode, header};
 
 /// The parts of a walk upload.
 #[derive(Debug, Default)]
@@ -28,14 +29,63 @@ pub struct WalkForm {
 }
 
 fn multipart_error(error: MultipartError) -> ApiError {
-    if error.status() == StatusCode::PAYLOAD_TOO_LARGE {
-        // Re-raised as a bare 413 so the problem layer gives it its stable type.
-        return ApiError(ServiceError::invalid("body", "payload-too-large"));
-    }
     ApiError(ServiceError::invalid(
         "body",
         format!("malformed multipart body: {error}"),
     ))
+}
+
+/// Whether a body error comes from the route's size limit (also when the body was chunked and
+/// the limit was hit while streaming).
+fn hit_size_limit(error: &MultipartError) -> bool {
+    if error.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        return true;
+    }
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(error);
+    while let Some(current) = source {
+        if current.to_string().contains("length limit exceeded") {
+            return true;
+        }
+        source = current.source();
+    }
+    false
+}
+
+/// A printable file name of at most 200 characters.
+fn clean_name(name: &str) -> String {
+    name.chars().filter(|c| !c.is_control()).take(200).collect()
+}
+
+/// A walk upload: `multipart/form-data` (else 415), every part read within the route's limit.
+#[derive(Debug)]
+pub struct WalkUpload(pub WalkParts);
+
+impl FromRequest<AppState> for WalkUpload {
+    type Rejection = UploadRejection;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, UploadRejection> {
+        let multipart_type = request
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|v| {
+                v.trim_start()
+                    .to_ascii_lowercase()
+                    .starts_with("multipart/form-data")
+            });
+        if !multipart_type {
+            return Err(UploadRejection::WrongType);
+        }
+        let multipart = Multipart::from_request(request, state)
+            .await
+            .map_err(|rejection| {
+                UploadRejection::Api(ApiError(ServiceError::invalid(
+                    "body",
+                    format!("not a multipart body: {}", rejection.body_text()),
+                )))
+            })?;
+        Ok(WalkUpload(read_walk_parts(multipart).await?))
+    }
 }
 
 /// Reads every part; unknown part names are refused.
@@ -48,10 +98,9 @@ pub async fn read_walk_parts(mut multipart: Multipart) -> Result<WalkParts, Uplo
             Err(error) => return Err(UploadRejection::from_multipart(error)),
         };
         let name = field.name().unwrap_or_default().to_string();
-        let file_name = field.file_name().map_or_else(
-            || format!("{name}-{}", parts.amcs.len() + 1),
-            str::to_string,
-        );
+        let file_name = field
+            .file_name()
+            .map_or_else(|| format!("{name}-{}", parts.amcs.len() + 1), clean_name);
         let bytes = field
             .bytes()
             .await
@@ -67,7 +116,7 @@ pub async fn read_walk_parts(mut multipart: Multipart) -> Result<WalkParts, Uplo
             "amc" => parts.amcs.push((file_name, bytes.to_vec())),
             other => {
                 return Err(UploadRejection::Api(ApiError(ServiceError::invalid(
-                    other,
+                    &clean_name(other),
                     "unknown part: expected `asf` and `amc`",
                 ))));
             }
@@ -79,6 +128,8 @@ pub async fn read_walk_parts(mut multipart: Multipart) -> Result<WalkParts, Uplo
 /// Why an upload could not be read.
 #[derive(Debug)]
 pub enum UploadRejection {
+    /// Not `multipart/form-data`.
+    WrongType,
     /// The body exceeded the route's limit.
     TooLarge,
     /// Anything else.
@@ -87,7 +138,7 @@ pub enum UploadRejection {
 
 impl UploadRejection {
     fn from_multipart(error: MultipartError) -> UploadRejection {
-        if error.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        if hit_size_limit(&error) {
             UploadRejection::TooLarge
         } else {
             UploadRejection::Api(multipart_error(error))
@@ -98,11 +149,12 @@ impl UploadRejection {
 impl axum::response::IntoResponse for UploadRejection {
     fn into_response(self) -> axum::response::Response {
         match self {
-            UploadRejection::TooLarge => {
-                super::error::Problem::for_status(StatusCode::PAYLOAD_TOO_LARGE)
-                    .detail("the upload exceeds this route's body limit")
-                    .into_response()
-            }
+            UploadRejection::WrongType => Problem::for_status(StatusCode::UNSUPPORTED_MEDIA_TYPE)
+                .detail("send the walk as multipart/form-data with `asf` and `amc` parts")
+                .into_response(),
+            UploadRejection::TooLarge => Problem::for_status(StatusCode::PAYLOAD_TOO_LARGE)
+                .detail("the upload exceeds this route's body limit")
+                .into_response(),
             UploadRejection::Api(error) => error.into_response(),
         }
     }

@@ -11,8 +11,8 @@ pub use error::ModelError;
 pub use subject_model::{
     Calibration, MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary, median,
 };
-pub use validate::{MAX_CHANNELS, MAX_STATES};
 pub use train::{
     TrainingWalk, train_from_features, train_subject, train_subject_with_progress,
     training_features,
 };
+pub use validate::{MAX_CHANNELS, MAX_STATES};

@@ -203,7 +203,9 @@ impl SubjectModel {
     pub fn from_json(text: &str) -> Result<SubjectModel, ModelError> {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ModelError::Invalid(e.to_string()))?;
-        let version = value.get("format_version").and_then(serde_json::Value::as_u64);
+        let version = value
+            .get("format_version")
+            .and_then(serde_json::Value::as_u64);
         if version != Some(u64::from(MODEL_FORMAT_VERSION)) {
             return Err(match version.and_then(|v| u32::try_from(v).ok()) {
                 Some(found) => ModelError::UnsupportedVersion {

@@ -49,7 +49,7 @@ fn within(field: impl Display, value: f64, lo: f64, hi: f64) -> Result<(), Model
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
     } else {
-        Err(bad(field, format!("{value} is outside {lo} to {hi}")))
+        Err(bad(field, format!("{value:?} is outside {lo:?} to {hi:?}")))
     }
 }
 
@@ -192,9 +192,7 @@ impl SubjectModel {
         }
         let floor = match n.scaling {
             Scaling::None => 1.0,
-            Scaling::Global | Scaling::PerChannel => {
-                self.config.min_scale_deg * (1.0 - 1e-9)
-            }
+            Scaling::Global | Scaling::PerChannel => self.config.min_scale_deg * (1.0 - 1e-9),
         };
         let (lo, hi) = SCALE_RANGE_DEG;
         for (c, &scale) in n.scale.iter().enumerate() {
@@ -357,7 +355,11 @@ impl SubjectModel {
         if t.walks.is_empty() || t.walks.len() != t.frames.len() {
             return Err(bad(
                 "training",
-                format!("{} walk names and {} frame counts", t.walks.len(), t.frames.len()),
+                format!(
+                    "{} walk names and {} frame counts",
+                    t.walks.len(),
+                    t.frames.len()
+                ),
             ));
         }
         for (i, (name, &frames)) in t.walks.iter().zip(&t.frames).enumerate() {
@@ -397,7 +399,9 @@ impl SubjectModel {
         let weight = |i: usize| self.weights.as_ref().map_or(1.0, |w| w[i]);
         let best = (0..hmm.n_states())
             .map(|state| match hmm.covariance_params(state) {
-                Covariance::Spherical(v) => (0..d).map(|i| -0.5 * weight(i) * (ln_2pi + v.ln())).sum(),
+                Covariance::Spherical(v) => {
+                    (0..d).map(|i| -0.5 * weight(i) * (ln_2pi + v.ln())).sum()
+                }
                 Covariance::Diagonal(v) => (0..d)
                     .map(|i| -0.5 * weight(i) * (ln_2pi + v[i].ln()))
                     .sum(),
@@ -444,7 +448,8 @@ impl SubjectModel {
                 highest,
             )?;
         }
-        let mean = c.training_frame_median.iter().sum::<f64>() / c.training_frame_median.len() as f64;
+        let mean =
+            c.training_frame_median.iter().sum::<f64>() / c.training_frame_median.len() as f64;
         if !close(c.reference, mean) {
             return Err(bad(
                 "calibration.reference",

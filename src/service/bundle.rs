@@ -1,16 +1,17 @@
-//! Portable bundles: a subject and all its model versions, with a SHA-256 checksum.
+//! Portable bundles: a subject, its skeleton and all its model versions, with a SHA-256 checksum
+//! and an HMAC signature of this deployment ([`super::signing`]).
 //!
-//! The bundle is `{format, checksum, payload}` where `payload` is JSON text and `checksum` is
-//! `sha256:<hex>` of its UTF-8 bytes, so the check never depends on re-serialisation.
+//! The bundle is `{format, checksum, signature, payload}` where `payload` is JSON text, `checksum`
+//! is `sha256:<hex>` of its UTF-8 bytes and `signature` is `hmac-sha256:<key id>:<hex>` of the
+//! format and payload, so neither check depends on re-serialisation.
 
 use super::error::ServiceError;
-use super::subjects::check_subject_id;
-use super::time::{hex, now_ms};
+use super::time::hex;
 use super::{Principal, Scope, Service};
-use crate::model::SubjectModel;
-use crate::store::{ModelRow, NewSubject, StoreError};
+use crate::mocap::maybe_decompress;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
+use std::io::Read;
 
 /// The bundle format name.
 pub const BUNDLE_FORMAT: &str = "gaitkeeper-bundle/1";
@@ -22,40 +23,61 @@ pub struct Bundle {
     pub format: String,
     /// `sha256:` and the hex digest of `payload`.
     pub checksum: String,
-    /// JSON text of the subject and its model versions.
+    /// `hmac-sha256:<key id>:<hex>` of the format and payload, by the exporting deployment's
+    /// key. Imports accept this deployment's and trusted deployments' signatures; an admin may
+    /// import an unsigned or foreign bundle explicitly.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signature: Option<String>,
+    /// JSON text of the subject, its skeleton and its model versions.
     pub payload: String,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-struct Payload {
-    subject: PayloadSubject,
-    active_version: Option<i64>,
-    models: Vec<PayloadModel>,
+#[serde(deny_unknown_fields)]
+pub(super) struct Payload {
+    pub(super) subject: PayloadSubject,
+    pub(super) active_version: Option<i64>,
+    /// The subject's ASF skeleton as text, when one is stored.
+    #[serde(default)]
+    pub(super) skeleton_asf: Option<String>,
+    pub(super) models: Vec<PayloadModel>,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-struct PayloadSubject {
-    id: String,
-    display_name: String,
-    consent_ref: String,
-    retain_until: Option<String>,
+#[serde(deny_unknown_fields)]
+pub(super) struct PayloadSubject {
+    pub(super) id: String,
+    pub(super) display_name: String,
+    pub(super) consent_ref: String,
+    pub(super) retain_until: Option<String>,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
-struct PayloadModel {
-    version: i64,
-    created_at: i64,
-    pipeline: String,
-    sample_ids: serde_json::Value,
-    model: serde_json::Value,
+#[serde(deny_unknown_fields)]
+pub(super) struct PayloadModel {
+    pub(super) version: i64,
+    pub(super) created_at: i64,
+    pub(super) pipeline: String,
+    pub(super) sample_ids: serde_json::Value,
+    pub(super) model: serde_json::Value,
 }
 
-fn checksum(payload: &str) -> String {
+/// `sha256:<hex>` of a payload.
+pub(super) fn checksum(payload: &str) -> String {
     format!("sha256:{}", hex(&Sha256::digest(payload.as_bytes())))
 }
 
+/// A stored skeleton (plain or gzip) as text, at most `limit` bytes.
+fn skeleton_text(bytes: &[u8], limit: u64) -> Result<String, ServiceError> {
+    let mut text = String::new();
+    maybe_decompress(bytes)
+        .and_then(|reader| reader.take(limit).read_to_string(&mut text))
+        .map_err(|e| ServiceError::Internal(format!("stored skeleton unreadable: {e}")))?;
+    Ok(text)
+}
+
 impl Service {
-    /// Exports a subject's models (no samples) as a bundle.
+    /// Exports a subject's skeleton and models (no samples) as a signed bundle.
     pub async fn export_subject(
         &self,
         who: &Principal,
@@ -68,132 +90,58 @@ impl Service {
             .subject(subject_id)
             .await
             .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        let skeleton = self.store().subject_skeleton(subject_id).await?;
         let rows = self.store().models_of(subject_id).await?;
-        let models = rows
-            .into_iter()
-            .map(|row| {
-                Ok(PayloadModel {
-                    version: row.version,
-                    created_at: row.created_at,
-                    pipeline: row.pipeline,
-                    sample_ids: serde_json::from_str(&row.sample_ids)
-                        .unwrap_or(serde_json::Value::Null),
-                    model: serde_json::from_str(&row.model_json)
-                        .map_err(|e| ServiceError::Internal(e.to_string()))?,
-                })
+        let limit = self.config().walks.read.max_input_bytes;
+        let (text, count) = self
+            .cpu
+            .run(move || -> Result<(String, usize), ServiceError> {
+                let models = rows
+                    .into_iter()
+                    .map(|row| {
+                        Ok(PayloadModel {
+                            version: row.version,
+                            created_at: row.created_at,
+                            pipeline: row.pipeline,
+                            sample_ids: serde_json::from_str(&row.sample_ids)
+                                .unwrap_or(serde_json::Value::Null),
+                            model: serde_json::from_str(&row.model_json)
+                                .map_err(|e| ServiceError::Internal(e.to_string()))?,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, ServiceError>>()?;
+                let payload = Payload {
+                    subject: PayloadSubject {
+                        id: subject.id,
+                        display_name: subject.display_name,
+                        consent_ref: subject.consent_ref,
+                        retain_until: subject.retain_until,
+                    },
+                    active_version: subject.active_version,
+                    skeleton_asf: skeleton
+                        .map(|bytes| skeleton_text(&bytes, limit))
+                        .transpose()?,
+                    models,
+                };
+                let count = payload.models.len();
+                serde_json::to_string(&payload)
+                    .map(|text| (text, count))
+                    .map_err(|e| ServiceError::Internal(e.to_string()))
             })
-            .collect::<Result<Vec<_>, ServiceError>>()?;
-        let payload = Payload {
-            subject: PayloadSubject {
-                id: subject.id,
-                display_name: subject.display_name,
-                consent_ref: subject.consent_ref,
-                retain_until: subject.retain_until,
-            },
-            active_version: subject.active_version,
-            models,
-        };
-        let text =
-            serde_json::to_string(&payload).map_err(|e| ServiceError::Internal(e.to_string()))?;
+            .await??;
         self.audit(
             &who.key_id,
             "subject.export",
             Some(subject_id),
             request_id,
-            &format!("models={}", payload.models.len()),
+            &format!("models={count}"),
         )
         .await;
         Ok(Bundle {
             format: BUNDLE_FORMAT.into(),
             checksum: checksum(&text),
+            signature: Some(self.bundle_keys().sign(BUNDLE_FORMAT, &text)),
             payload: text,
         })
-    }
-
-    /// Imports a bundle as a new subject; its active version joins the registry.
-    pub async fn import_bundle(
-        &self,
-        who: &Principal,
-        bundle: &Bundle,
-        request_id: Option<&str>,
-    ) -> Result<String, ServiceError> {
-        who.require(Scope::Enroll)?;
-        if bundle.format != BUNDLE_FORMAT {
-            return Err(ServiceError::invalid(
-                "format",
-                format!("expected `{BUNDLE_FORMAT}`"),
-            ));
-        }
-        if checksum(&bundle.payload) != bundle.checksum.to_ascii_lowercase() {
-            return Err(ServiceError::invalid(
-                "checksum",
-                "does not match the payload: the bundle is damaged or was altered",
-            ));
-        }
-        let payload: Payload = serde_json::from_str(&bundle.payload)
-            .map_err(|e| ServiceError::invalid("payload", e.to_string()))?;
-        let subject = payload.subject;
-        check_subject_id(&subject.id)?;
-        let mut rows = Vec::with_capacity(payload.models.len());
-        let mut active = None;
-        for model in payload.models {
-            let text = model.model.to_string();
-            let mut parsed = SubjectModel::from_json(&text).map_err(|e| {
-                ServiceError::invalid("payload", format!("model version {}: {e}", model.version))
-            })?;
-            parsed.subject = subject.id.clone();
-            if Some(model.version) == payload.active_version {
-                active = Some((model.version, model.pipeline.clone(), parsed.clone()));
-            }
-            rows.push(ModelRow {
-                subject_id: subject.id.clone(),
-                version: model.version,
-                created_at: model.created_at,
-                pipeline: model.pipeline,
-                sample_ids: model.sample_ids.to_string(),
-                fit_report_json: serde_json::to_string(&parsed.fit_report).unwrap_or_default(),
-                compact: self.compact_bytes(&parsed),
-                model_json: text,
-            });
-        }
-        if payload.active_version.is_some() && active.is_none() {
-            return Err(ServiceError::invalid(
-                "payload",
-                "the active version is not among the models",
-            ));
-        }
-        let new = NewSubject {
-            id: subject.id.clone(),
-            display_name: subject.display_name,
-            consent_ref: subject.consent_ref,
-            retain_until: subject.retain_until,
-            created_at: now_ms(),
-        };
-        let _writes = self.registry_writes.lock().await;
-        match self
-            .store()
-            .import_subject(&new, &rows, payload.active_version)
-            .await
-        {
-            Err(StoreError::Conflict) => {
-                return Err(ServiceError::Conflict(format!(
-                    "subject `{}` exists already",
-                    new.id
-                )));
-            }
-            other => other?,
-        }
-        if let Some((version, pipeline, model)) = active {
-            self.register(&new.id, version, pipeline, model);
-        }
-        self.audit(
-            &who.key_id,
-            "subject.import",
-            Some(&new.id),
-            request_id,
-            &format!("models={}", rows.len()),
-        )
-        .await;
-        Ok(new.id)
     }
 }

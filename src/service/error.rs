@@ -71,6 +71,9 @@ pub enum ServiceError {
     /// An Idempotency-Key whose first request is still running.
     #[error("a request with this Idempotency-Key is still in progress")]
     IdempotencyInFlight,
+    /// The request (or what its files decompress to) exceeds a size limit.
+    #[error("{0}")]
+    PayloadTooLarge(String),
     /// The capability is not available in this build.
     #[error("{0}")]
     Unavailable(String),

@@ -1,11 +1,12 @@
-//! Walk generation for the HTTP layer: the subject's active model and stored skeleton produce a walk
-//! on the CPU pool, written frame by frame into a channel the response streams from.
+//! Walk generation for the HTTP layer: the subject's active model and stored skeleton produce a
+//! walk on the CPU pool, encoded there in full (its length is bounded), so no worker ever waits
+//! for a client; the HTTP layer sends it in chunks.
 
 use super::{Principal, Scope, Service, ServiceError, walks};
-use crate::generation::{GenerateOptions, Method, WalkEncoding, generate, write_walk};
+use crate::generation::{
+    GenerateOptions, GenerationError, Method, WalkEncoding, generate, write_walk,
+};
 use bytes::Bytes;
-use std::io::{self, Write};
-use tokio::sync::mpsc;
 
 /// Output format of a generated walk.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,8 +23,18 @@ impl WalkFormat {
     /// The response content type.
     pub fn content_type(self) -> &'static str {
         match self {
-            WalkFormat::Amc | WalkFormat::Bvh => "text/plain; charset=utf-8",
+            WalkFormat::Amc => "text/plain; charset=utf-8",
+            WalkFormat::Bvh => "application/x-bvh",
             WalkFormat::Ndjson => "application/x-ndjson",
+        }
+    }
+
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            WalkFormat::Amc => "amc",
+            WalkFormat::Bvh => "bvh",
+            WalkFormat::Ndjson => "ndjson",
         }
     }
 }
@@ -41,53 +52,27 @@ pub struct GenerateRequest {
     pub format: WalkFormat,
 }
 
-/// A walk being generated: chunks of the encoded file, in order; an `Err` ends the stream early.
+/// A generated walk, encoded.
 pub struct WalkStream {
     /// Active model version the walk comes from.
     pub model_version: i64,
-    /// Frames the walk will have.
+    /// Frames the walk has.
     pub frames: usize,
-    /// Encoded chunks.
-    pub chunks: mpsc::Receiver<Result<Bytes, io::Error>>,
+    /// The encoded file.
+    pub body: Bytes,
 }
 
-/// Bytes per chunk sent to the client.
-const CHUNK_BYTES: usize = 16 * 1024;
-
-/// A `Write` that sends full chunks down a channel (blocking; run it off the async runtime).
-struct ChannelWriter {
-    sender: mpsc::Sender<Result<Bytes, io::Error>>,
-    buffer: Vec<u8>,
-}
-
-impl ChannelWriter {
-    fn send(&mut self) -> io::Result<()> {
-        if self.buffer.is_empty() {
-            return Ok(());
+fn generation_error(error: GenerationError) -> ServiceError {
+    match error {
+        GenerationError::TooLong { .. } | GenerationError::InvalidOption(_) => {
+            ServiceError::invalid("cycles", error.to_string())
         }
-        let chunk = Bytes::from(std::mem::take(&mut self.buffer));
-        self.sender
-            .blocking_send(Ok(chunk))
-            .map_err(|_| io::Error::new(io::ErrorKind::BrokenPipe, "the client went away"))
-    }
-}
-
-impl Write for ChannelWriter {
-    fn write(&mut self, data: &[u8]) -> io::Result<usize> {
-        self.buffer.extend_from_slice(data);
-        if self.buffer.len() >= CHUNK_BYTES {
-            self.send()?;
-        }
-        Ok(data.len())
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        self.send()
+        other => ServiceError::NotReady(other.to_string()),
     }
 }
 
 impl Service {
-    /// Starts generating a walk in `subject_id`'s style; frames stream as they are written.
+    /// Generates a walk in `subject_id`'s style and encodes it, on the CPU pool.
     pub async fn generate_walk(
         &self,
         who: &Principal,
@@ -106,53 +91,42 @@ impl Service {
             .ok_or_else(|| {
                 ServiceError::NotReady(format!("subject `{subject_id}` has no stored skeleton"))
             })?;
-        let skeleton = walks::read_skeleton(&asf, &self.config().walks)?;
-        let options = GenerateOptions::new(request.cycles, request.seed, request.method);
+        let limits = self.config().walks.clone();
+        let options = GenerateOptions {
+            max_frames: self.config().max_generated_frames,
+            ..GenerateOptions::new(request.cycles, request.seed, request.method)
+        };
         let model = self.full_model(&registered).await?;
-        let walk = self
-            .cpu
-            .run(move || {
-                let input = model.generation_input(&skeleton)?;
-                let walk = generate(input, &options)?;
-                Ok::<_, Box<dyn std::error::Error + Send + Sync>>((walk, skeleton))
-            })
-            .await?
-            .map_err(|e| ServiceError::NotReady(e.to_string()))?;
-        let (walk, skeleton) = walk;
-        let frames = walk.len();
-        let (sender, chunks) = mpsc::channel(8);
         let version = registered.version;
         let subject = registered.subject_id.clone();
-        let admission = self.cpu.admit()?;
-        tokio::spawn(async move {
-            let outcome = admission
-                .run(move || {
-                    let mut out = ChannelWriter {
-                        sender: sender.clone(),
-                        buffer: Vec::with_capacity(CHUNK_BYTES * 2),
-                    };
-                    let encoding = match request.format {
-                        WalkFormat::Amc => WalkEncoding::Amc,
-                        WalkFormat::Bvh => WalkEncoding::Bvh,
-                        WalkFormat::Ndjson => WalkEncoding::Ndjson,
-                    };
-                    let comments = [format!(
-                        "generated by gaitkeeper from {subject} model version {version}"
-                    )];
-                    let result = write_walk(&mut out, walk, &skeleton, encoding, &comments);
-                    if let Err(error) = result.and_then(|()| out.flush()) {
-                        let _ = sender.blocking_send(Err(error));
-                    }
-                })
-                .await;
-            if let Err(error) = outcome {
-                tracing::warn!(%error, "walk generation stopped");
-            }
-        });
+        let (frames, body) = self
+            .cpu
+            .run(move || -> Result<(usize, Vec<u8>), ServiceError> {
+                let skeleton =
+                    walks::read_skeleton(&asf, &limits, &mut walks::Budget::new(&limits))?;
+                let input = model
+                    .generation_input(&skeleton)
+                    .map_err(|e| ServiceError::NotReady(e.to_string()))?;
+                let walk = generate(input, &options).map_err(generation_error)?;
+                let frames = walk.len();
+                let encoding = match request.format {
+                    WalkFormat::Amc => WalkEncoding::Amc,
+                    WalkFormat::Bvh => WalkEncoding::Bvh,
+                    WalkFormat::Ndjson => WalkEncoding::Ndjson,
+                };
+                let comments = [format!(
+                    "generated by gaitkeeper from {subject} model version {version}"
+                )];
+                let mut out = Vec::with_capacity(frames * 512);
+                write_walk(&mut out, walk, &skeleton, encoding, &comments)
+                    .map_err(|e| ServiceError::Internal(format!("encoding a walk: {e}")))?;
+                Ok((frames, out))
+            })
+            .await??;
         Ok(WalkStream {
             model_version: version,
             frames,
-            chunks,
+            body: Bytes::from(body),
         })
     }
 }

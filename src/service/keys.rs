@@ -1,94 +1,19 @@
 //! API keys: generation (shown once), SHA-256 hashes, constant-time checks, scopes, rotation.
 
 use super::error::ServiceError;
+pub use super::scopes::{Principal, Scope};
 use super::time::{hex, now_ms, random_hex};
 use crate::store::{KeyRow, Store};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
-use std::fmt;
-use std::sync::RwLock;
+use std::sync::{Mutex, RwLock};
+use std::time::{Duration, Instant};
 use subtle::ConstantTimeEq;
 
-/// What a key may do.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    serde::Serialize,
-    serde::Deserialize,
-    utoipa::ToSchema,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Scope {
-    /// Everything, including keys and the audit trail.
-    Admin,
-    /// Create subjects, upload samples, train, import.
-    Enroll,
-    /// Identify and verify.
-    Identify,
-    /// Generate walks.
-    Generate,
-    /// Read subjects, models, jobs; export.
-    Read,
-}
-
-impl Scope {
-    /// Every scope.
-    pub const ALL: [Scope; 5] = [
-        Scope::Admin,
-        Scope::Enroll,
-        Scope::Identify,
-        Scope::Generate,
-        Scope::Read,
-    ];
-
-    /// The lower-case name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Scope::Admin => "admin",
-            Scope::Enroll => "enroll",
-            Scope::Identify => "identify",
-            Scope::Generate => "generate",
-            Scope::Read => "read",
-        }
-    }
-
-    /// Parses a lower-case name.
-    pub fn parse(text: &str) -> Option<Scope> {
-        Scope::ALL.into_iter().find(|s| s.as_str() == text)
-    }
-}
-
-impl fmt::Display for Scope {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// The authenticated caller.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Principal {
-    /// Key id (safe to log and audit).
-    pub key_id: String,
-    /// Its scopes.
-    pub scopes: Vec<Scope>,
-}
-
-impl Principal {
-    /// Fails unless the key has `scope` (or `admin`).
-    pub fn require(&self, scope: Scope) -> Result<(), ServiceError> {
-        if self.scopes.contains(&Scope::Admin) || self.scopes.contains(&scope) {
-            Ok(())
-        } else {
-            Err(ServiceError::Forbidden(scope.as_str()))
-        }
-    }
-}
+/// How long a key id the database does not know is answered from memory.
+const UNKNOWN_KEY_TTL: Duration = Duration::from_secs(30);
+/// Most unknown key ids remembered.
+const MAX_UNKNOWN_KEYS: usize = 10_000;
 
 /// A key's public description (never its secret).
 #[derive(Debug, Clone, PartialEq)]
@@ -154,10 +79,30 @@ fn info(row: &KeyRow) -> KeyInfo {
     }
 }
 
-/// The keys, cached in memory so checking a request costs one hash and no database call.
+/// Whether a key text is strong enough to register as a bootstrap key: `gk_<id>_<secret>` with
+/// a secret of at least 64 hexadecimal digits (256 bits) that is not a trivial pattern.
+fn is_strong(text: &str) -> bool {
+    let Some(secret) = text
+        .strip_prefix("gk_")
+        .and_then(|rest| rest.split_once('_'))
+        .map(|(_, secret)| secret)
+    else {
+        return false;
+    };
+    let distinct = secret
+        .to_ascii_lowercase()
+        .bytes()
+        .collect::<std::collections::BTreeSet<u8>>()
+        .len();
+    secret.len() >= 64 && secret.bytes().all(|b| b.is_ascii_hexdigit()) && distinct >= 10
+}
+
+/// The keys, cached in memory so checking a request costs one hash and no database call; ids the
+/// database does not know are remembered for a while, so a flood of made-up keys costs no query.
 #[derive(Debug, Default)]
 pub struct KeyRing {
     by_id: RwLock<HashMap<String, KeyRow>>,
+    unknown: Mutex<HashMap<String, Instant>>,
 }
 
 impl KeyRing {
@@ -178,22 +123,60 @@ impl KeyRing {
             .is_empty()
     }
 
-    /// Checks a presented key text; a key id not in the cache is looked up in the store once (a
-    /// key made by the CLI while the server runs).
-    pub async fn authenticate(&self, store: &Store, text: &str) -> Result<Principal, ServiceError> {
+    /// Checks a presented key text. A key id not in the cache (a key made by the CLI or another
+    /// replica) is looked up in the store once when `may_look_up`; ids the store did not know
+    /// are refused from memory for [`UNKNOWN_KEY_TTL`].
+    pub async fn authenticate(
+        &self,
+        store: &Store,
+        text: &str,
+        may_look_up: bool,
+    ) -> Result<Principal, ServiceError> {
         let id = key_id(text).ok_or(ServiceError::Unauthenticated)?;
         let cached = self
             .by_id
             .read()
             .unwrap_or_else(|e| e.into_inner())
             .contains_key(id);
-        if !cached && let Some(row) = store.key(id).await? {
-            self.by_id
-                .write()
-                .unwrap_or_else(|e| e.into_inner())
-                .insert(row.id.clone(), row);
+        if !cached {
+            if self.recently_unknown(id) {
+                return Err(ServiceError::Unauthenticated);
+            }
+            if !may_look_up {
+                return Err(ServiceError::RateLimited { retry_after_s: 1 });
+            }
+            match store.key(id).await? {
+                Some(row) => {
+                    self.by_id
+                        .write()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(row.id.clone(), row);
+                }
+                None => {
+                    self.remember_unknown(id);
+                    return Err(ServiceError::Unauthenticated);
+                }
+            }
         }
         self.check(id, text)
+    }
+
+    fn recently_unknown(&self, id: &str) -> bool {
+        let unknown = self.unknown.lock().unwrap_or_else(|e| e.into_inner());
+        unknown
+            .get(id)
+            .is_some_and(|at| at.elapsed() < UNKNOWN_KEY_TTL)
+    }
+
+    fn remember_unknown(&self, id: &str) {
+        let mut unknown = self.unknown.lock().unwrap_or_else(|e| e.into_inner());
+        if unknown.len() >= MAX_UNKNOWN_KEYS {
+            unknown.retain(|_, at| at.elapsed() < UNKNOWN_KEY_TTL);
+            if unknown.len() >= MAX_UNKNOWN_KEYS {
+                unknown.clear();
+            }
+        }
+        unknown.insert(id.to_string(), Instant::now());
     }
 
     fn check(&self, id: &str, text: &str) -> Result<Principal, ServiceError> {
@@ -223,7 +206,9 @@ impl KeyRing {
         self.insert(store, name, scopes, secret).await
     }
 
-    /// Registers a caller-supplied key text (the bootstrap admin key from the environment).
+    /// Registers a caller-supplied key text (the bootstrap admin key from the environment). It
+    /// must be as strong as a generated key (`gk_<id>_<64 hex digits>`). Several replicas may
+    /// register the same key at once: the one that loses the race finds it stored.
     pub async fn adopt(
         &self,
         store: &Store,
@@ -231,16 +216,39 @@ impl KeyRing {
         scopes: &[Scope],
         text: &str,
     ) -> Result<KeyInfo, ServiceError> {
-        if key_id(text).is_none() {
+        if key_id(text).is_none() || !is_strong(text) {
             return Err(ServiceError::invalid(
-                "key",
-                "a key must look like gk_<id>_<at least 32 random characters>",
+                "GAITKEEPER_ADMIN_KEY",
+                "a key must look like gk_<id>_<64 random hex digits> (256 bits)",
             ));
         }
-        Ok(self
-            .insert(store, name, scopes, text.to_string())
-            .await?
-            .info)
+        match self.insert(store, name, scopes, text.to_string()).await {
+            Ok(key) => Ok(key.info),
+            Err(ServiceError::Conflict(_)) => {
+                let id = key_id(text).unwrap_or_default();
+                let row = store
+                    .key(id)
+                    .await?
+                    .ok_or_else(|| ServiceError::Internal("bootstrap key vanished".into()))?;
+                let same: bool = row
+                    .key_hash
+                    .as_bytes()
+                    .ct_eq(hash_key(text).as_bytes())
+                    .into();
+                if !same {
+                    return Err(ServiceError::Conflict(format!(
+                        "a key with id `{id}` exists with another secret"
+                    )));
+                }
+                let info = info(&row);
+                self.by_id
+                    .write()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .insert(row.id.clone(), row);
+                Ok(info)
+            }
+            Err(other) => Err(other),
+        }
     }
 
     async fn insert(
@@ -301,34 +309,44 @@ impl KeyRing {
         Ok(())
     }
 
-    /// Rotates a key: a new key with the same name and scopes; the old one keeps working for
-    /// `grace_s` seconds so both are valid while clients switch.
+    /// Rotates a live key: a new key with the same name and scopes; the old one keeps working
+    /// for `grace_s` seconds so both are valid while clients switch. A rotation never extends
+    /// the old key's life: an expiry already set earlier stays, and an expired or revoked key
+    /// cannot be rotated.
     pub async fn rotate(
         &self,
         store: &Store,
         id: &str,
         grace_s: u64,
     ) -> Result<NewKey, ServiceError> {
+        let now = now_ms();
+        let live =
+            |row: &KeyRow| row.revoked_at.is_none() && row.expires_at.is_none_or(|at| at > now);
         let old = self
             .by_id
             .read()
             .unwrap_or_else(|e| e.into_inner())
             .get(id)
-            .filter(|row| row.revoked_at.is_none())
+            .filter(|row| live(row))
             .cloned()
-            .ok_or_else(|| ServiceError::not_found("key", id))?;
+            .ok_or_else(|| ServiceError::not_found("live key", id))?;
+        let at =
+            now.saturating_add((grace_s.min(i64::MAX as u64 / 1000) as i64).saturating_mul(1000));
+        store
+            .expire_key(id, at, now)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "live key", id))?;
         let fresh = self
             .create(store, &old.name, &parse_scopes(&old.scopes))
             .await?;
-        let at = now_ms().saturating_add((grace_s as i64).saturating_mul(1000));
-        store.expire_key(id, at).await?;
+        let stored = store.key(id).await?;
         if let Some(row) = self
             .by_id
             .write()
             .unwrap_or_else(|e| e.into_inner())
             .get_mut(id)
         {
-            row.expires_at = Some(at);
+            row.expires_at = stored.and_then(|r| r.expires_at).or(Some(at));
         }
         Ok(fresh)
     }
@@ -346,6 +364,15 @@ mod tests {
         );
         assert_eq!(key_id("gk_ab12_short"), None);
         assert_eq!(key_id("Bearer x"), None);
+    }
+
+    #[test]
+    fn bootstrap_keys_must_be_strong() {
+        let good = format!("gk_ops_{}", "0123456789abcdef".repeat(4));
+        assert!(is_strong(&good));
+        assert!(!is_strong(&format!("gk_ops_{}", "0".repeat(64))));
+        assert!(!is_strong("gk_ops_0123456789abcdef0123456789abcdef"));
+        assert!(!is_strong(&format!("gk_ops_{}", "z".repeat(70))));
     }
 
     #[test]

@@ -6,6 +6,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 use tokio::sync::Semaphore;
 
+/// Most buckets a limiter keeps (keys or client addresses); beyond it, refilled ones are dropped.
+const MAX_BUCKETS: usize = 50_000;
+
 /// Token buckets per key: `rate_per_s` sustained, `burst` at once.
 #[derive(Debug)]
 pub struct RateLimiter {
@@ -24,6 +27,17 @@ impl RateLimiter {
         }
     }
 
+    /// Whether `key` has a token left (without taking it).
+    pub fn has_token(&self, key: &str) -> bool {
+        if self.rate_per_s <= 0.0 {
+            return true;
+        }
+        let buckets = self.buckets.lock().unwrap_or_else(|e| e.into_inner());
+        buckets.get(key).is_none_or(|(tokens, last)| {
+            tokens + last.elapsed().as_secs_f64() * self.rate_per_s >= 1.0
+        })
+    }
+
     /// Takes one token for `key`, or says how long to wait.
     pub fn check(&self, key: &str) -> Result<(), ServiceError> {
         if self.rate_per_s <= 0.0 {
@@ -31,6 +45,21 @@ impl RateLimiter {
         }
         let now = Instant::now();
         let mut buckets = self.buckets.lock().unwrap_or_else(|e| e.into_inner());
+        if buckets.len() >= MAX_BUCKETS && !buckets.contains_key(key) {
+            // Forget the buckets that have refilled (they hold no information); if every one is
+            // still draining, the oldest half goes.
+            let full = self.burst;
+            let rate = self.rate_per_s;
+            buckets.retain(|_, (tokens, last)| {
+                *tokens + now.duration_since(*last).as_secs_f64() * rate < full
+            });
+            if buckets.len() >= MAX_BUCKETS {
+                let mut ages: Vec<Instant> = buckets.values().map(|(_, last)| *last).collect();
+                ages.sort();
+                let cut = ages[ages.len() / 2];
+                buckets.retain(|_, (_, last)| *last > cut);
+            }
+        }
         let (tokens, last) = buckets.entry(key.to_string()).or_insert((self.burst, now));
         let refill = now.duration_since(*last).as_secs_f64() * self.rate_per_s;
         *tokens = (*tokens + refill).min(self.burst);
@@ -149,6 +178,17 @@ mod tests {
             other => panic!("expected a rate limit, got {other:?}"),
         }
         assert!(limiter.check("other").is_ok());
+        assert!(!limiter.has_token("k") && limiter.has_token("other"));
+    }
+
+    #[test]
+    fn buckets_stay_bounded() {
+        let limiter = RateLimiter::new(1000.0, 2);
+        for i in 0..(MAX_BUCKETS + 10) {
+            limiter.check(&i.to_string()).ok();
+        }
+        let kept = limiter.buckets.lock().map(|b| b.len()).unwrap_or(0);
+        assert!(kept <= MAX_BUCKETS, "{kept}");
     }
 
     #[tokio::test]

@@ -6,6 +6,8 @@
 //! runtime.
 
 mod bundle;
+mod bundle_import;
+mod config;
 mod error;
 mod generation;
 mod idempotency;
@@ -16,6 +18,9 @@ mod models;
 mod positions;
 mod recognition;
 mod registry;
+mod scopes;
+mod signing;
+mod subject_models;
 mod subjects;
 mod sync;
 mod time;
@@ -23,81 +28,27 @@ mod training;
 mod walks;
 
 pub use bundle::{BUNDLE_FORMAT, Bundle};
+pub use config::ServiceConfig;
 pub use error::ServiceError;
 pub use generation::{GenerateRequest, WalkFormat, WalkStream};
-pub use idempotency::{IdempotencyOutcome, StoredAnswer};
+pub use idempotency::{Fingerprint, IdempotencyOutcome, StoredAnswer};
 pub use keys::{KeyInfo, KeyRing, NewKey, Principal, Scope, hash_key};
 pub use limits::{CpuPool, RateLimiter};
 pub use model_cache::ModelCache;
 pub use recognition::{IdentifyRequest, RankedCandidate, Recognition, VerifyOutcome};
 pub use registry::{Gallery, RegisteredModel, Registry, Scoring};
-pub use subjects::{CreateSubject, SampleUpload, SubjectPage, UploadOutcome, UploadedSample};
+pub use signing::{BundleKey, BundleKeys, Signer, hmac_sha256};
+pub use subjects::{
+    CreateSubject, SampleUpload, SubjectPage, UploadOutcome, UploadedSample, check_subject,
+};
 pub use time::{now_ms, random_hex, rfc3339, today};
 pub use training::{JobState, pipeline_id};
 pub use walks::{Quality, WalkLimits};
 
-use crate::model::{SubjectModel, TrainConfig};
-use crate::store::{AuditRow, Store};
+use crate::model::SubjectModel;
+use crate::store::{AuditRow, BundleKeyRow, Store};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Settings of the service layer.
-#[derive(Debug, Clone)]
-pub struct ServiceConfig {
-    /// Database URL (`sqlite://file?mode=rwc`, `postgres://...`).
-    pub database_url: String,
-    /// Limits on uploaded walks.
-    pub walks: WalkLimits,
-    /// How models are trained.
-    pub train: TrainConfig,
-    /// Threads scoring and parsing uploads at once.
-    pub cpu_workers: usize,
-    /// Requests that may wait for a CPU thread before the server answers 503.
-    pub cpu_queue: usize,
-    /// Training jobs running at once.
-    pub train_workers: usize,
-    /// How long a claimed training job stays this replica's without a heartbeat, ms; another
-    /// replica takes over a job whose lease ran out.
-    pub job_lease_ms: i64,
-    /// How often the job worker looks for queued jobs, ms.
-    pub job_poll_ms: u64,
-    /// How often the registry is compared with the database in full (a safety net behind the
-    /// PostgreSQL notifications), ms.
-    pub reconcile_ms: u64,
-    /// Sustained requests per second per key (0 = unlimited).
-    pub rate_per_s: f64,
-    /// Burst per key.
-    pub rate_burst: u32,
-    /// Retry-After sent with 503 when saturated.
-    pub busy_retry_after_s: u64,
-    /// A key text to register as the first admin key when the store has no key at all.
-    pub bootstrap_admin_key: Option<String>,
-    /// Full models kept in memory (the most recently used).
-    pub model_cache: usize,
-}
-
-impl ServiceConfig {
-    /// Defaults for a database URL: pools sized to the machine, 20 requests/s per key.
-    pub fn new(database_url: impl Into<String>) -> ServiceConfig {
-        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
-        ServiceConfig {
-            database_url: database_url.into(),
-            walks: WalkLimits::default(),
-            train: TrainConfig::default(),
-            cpu_workers: cores,
-            cpu_queue: 64,
-            train_workers: 1,
-            job_lease_ms: 30_000,
-            job_poll_ms: 500,
-            reconcile_ms: 30_000,
-            rate_per_s: 20.0,
-            rate_burst: 40,
-            busy_retry_after_s: 2,
-            bootstrap_admin_key: None,
-            model_cache: 1024,
-        }
-    }
-}
 
 /// The running service; share it as `Arc<Service>`.
 #[derive(Debug)]
@@ -108,6 +59,9 @@ pub struct Service {
     models: ModelCache<SubjectModel>,
     keys: KeyRing,
     limiter: RateLimiter,
+    /// Failed authentications per client address.
+    failures: RateLimiter,
+    bundle_keys: BundleKeys,
     cpu: CpuPool,
     training: CpuPool,
     /// Serialises the writes that change the registry (model commits, erasure, import).
@@ -123,13 +77,17 @@ pub struct Service {
 
 impl Service {
     /// Connects, migrates, loads keys and the registry, and starts the background work (the job
-    /// worker, following other replicas' changes); ready on return. Jobs a stopped process left
-    /// running are taken up again once their lease runs out.
+    /// worker, following other replicas' changes) unless `config.workers` is false; ready on
+    /// return. Safe to run on several replicas at once. Jobs a killed process left running are
+    /// taken up again once their lease runs out.
     pub async fn open(config: ServiceConfig) -> Result<Arc<Service>, ServiceError> {
-        let store = Store::connect(&config.database_url).await?;
+        let store = Store::connect_with(&config.database_url, config.db_connections).await?;
         store.migrate().await?;
+        let bundle_keys = load_bundle_keys(&store, &config).await?;
         let service = Service {
             limiter: RateLimiter::new(config.rate_per_s, config.rate_burst),
+            failures: RateLimiter::new(config.auth_failures_per_s, config.auth_failure_burst),
+            bundle_keys,
             cpu: CpuPool::new(
                 "cpu",
                 config.cpu_workers,
@@ -164,16 +122,18 @@ impl Service {
                 .await?;
             tracing::info!(key_id = %info.id, "registered the bootstrap admin key");
         }
-        // Follow changes before loading, so nothing committed in between is missed.
         let service = Arc::new(service);
-        let follower = service.follow_changes().await?;
-        service.load_registry().await?;
-        let jobs = tokio::spawn(Arc::clone(&service).work_jobs());
-        service
-            .background
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .extend(follower.into_iter().chain([jobs]));
+        if service.config.workers {
+            // Follow changes before loading, so nothing committed in between is missed.
+            let follower = service.follow_changes().await?;
+            service.load_registry().await?;
+            let jobs = tokio::spawn(Arc::clone(&service).work_jobs());
+            service
+                .background
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .extend(follower.into_iter().chain([jobs]));
+        }
         service.ready.store(true, Ordering::SeqCst);
         tracing::info!(replica = %service.replica_id, "service ready");
         Ok(service)
@@ -214,11 +174,45 @@ impl Service {
         self.ready.store(false, Ordering::SeqCst);
     }
 
-    /// Checks a presented key and takes a token from its rate limit.
-    pub async fn authenticate(&self, key_text: &str) -> Result<Principal, ServiceError> {
-        let principal = self.keys.authenticate(&self.store, key_text).await?;
-        self.limiter.check(&principal.key_id)?;
-        Ok(principal)
+    /// Checks a presented key and takes a token from its rate limit. A failure costs the client
+    /// address a token of its own limit; once that is spent the client gets
+    /// [`ServiceError::RateLimited`], and keys unknown to this replica are not looked up.
+    pub async fn authenticate(
+        &self,
+        key_text: &str,
+        client: Option<std::net::IpAddr>,
+    ) -> Result<Principal, ServiceError> {
+        let address = client.map(|ip| ip.to_string()).unwrap_or_default();
+        let may_look_up = self.failures.has_token(&address);
+        match self
+            .keys
+            .authenticate(&self.store, key_text, may_look_up)
+            .await
+        {
+            Ok(principal) => {
+                self.limiter.check(&principal.key_id)?;
+                Ok(principal)
+            }
+            Err(ServiceError::Unauthenticated) => Err(self.authentication_failed(client)),
+            Err(other) => Err(other),
+        }
+    }
+
+    /// Records a failed authentication of `client` (no key, a malformed or wrong one) and
+    /// returns the error to answer: unauthenticated, or rate limited once the client's failures
+    /// exceed their limit.
+    pub fn authentication_failed(&self, client: Option<std::net::IpAddr>) -> ServiceError {
+        let address = client.map(|ip| ip.to_string()).unwrap_or_default();
+        metrics::counter!("gaitkeeper_auth_failures_total").increment(1);
+        match self.failures.check(&address) {
+            Ok(()) => ServiceError::Unauthenticated,
+            Err(limited) => limited,
+        }
+    }
+
+    /// The bundle keys (signing and trusted).
+    pub fn bundle_keys(&self) -> &BundleKeys {
+        &self.bundle_keys
     }
 
     /// Appends an audit event; a failure is logged, never shown to the caller.
@@ -256,6 +250,14 @@ impl Service {
             .await?)
     }
 
+    /// Deletes idempotency records older than a day; returns how many.
+    pub async fn prune_idempotency(&self) -> Result<u64, ServiceError> {
+        Ok(self
+            .store
+            .prune_idempotency(now_ms() - idempotency::RETENTION_MS)
+            .await?)
+    }
+
     /// Erases every subject whose retention date has passed; returns their number.
     pub async fn enforce_retention(&self) -> Result<usize, ServiceError> {
         let expired = self.store.expired_subjects(&today()).await?;
@@ -279,14 +281,56 @@ impl Service {
         self.closing.load(Ordering::SeqCst)
     }
 
-    /// Stops the background work and closes the database. A job this replica was training is
-    /// taken up by another replica (or this one, restarted) when its lease runs out.
+    /// Stops the background work, hands the jobs this replica was training back to the queue
+    /// (another replica, or this one restarted, takes them at once; the interrupted attempt is
+    /// not counted, and a late result of this replica's training is refused), and closes the
+    /// database.
     pub async fn close(&self) {
         self.closing.store(true, Ordering::SeqCst);
+        self.ready.store(false, Ordering::SeqCst);
         let tasks = std::mem::take(&mut *self.background.lock().unwrap_or_else(|e| e.into_inner()));
         for task in tasks {
             task.abort();
         }
+        if self.config.workers {
+            match self.store.release_jobs(&self.replica_id, now_ms()).await {
+                Ok(0) => {}
+                Ok(jobs) => tracing::info!(jobs, "training jobs handed back to the queue"),
+                Err(error) => tracing::error!(%error, "training jobs could not be handed back"),
+            }
+        }
         self.store.close().await;
     }
+}
+
+/// The bundle keys: the configured signing key, or the one stored in the database (made now if
+/// there is none; replicas starting together agree on one), and the trusted keys.
+async fn load_bundle_keys(
+    store: &Store,
+    config: &ServiceConfig,
+) -> Result<BundleKeys, ServiceError> {
+    let signing = match &config.bundle_key {
+        Some(text) => BundleKey::parse(text)?,
+        None => {
+            let stored = match store.signing_key().await? {
+                Some(row) => row,
+                None => {
+                    let fresh = BundleKey::generate();
+                    let row = BundleKeyRow {
+                        key_id: fresh.id.clone(),
+                        secret: fresh.secret().to_vec(),
+                    };
+                    store.adopt_signing_key(&row, now_ms()).await?
+                }
+            };
+            BundleKey::new(&stored.key_id, stored.secret)?
+        }
+    };
+    let trusted = config
+        .trusted_bundle_keys
+        .iter()
+        .filter(|text| !text.trim().is_empty())
+        .map(|text| BundleKey::parse(text))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(BundleKeys::new(signing, trusted))
 }

@@ -30,7 +30,7 @@ fn registry_entries(
                     scoring: Scoring::Compact(compact),
                 }),
                 Err(error) => tracing::error!(
-                    subject_id = %row.subject_id, version = row.version, %error,
+                    version = row.version, %error,
                     "stored compact model cannot be read; the subject is not in the registry"
                 ),
             }
@@ -55,7 +55,7 @@ fn registry_entries(
                 entries.push(entry);
             }
             Err(error) => tracing::error!(
-                subject_id = %row.subject_id, version = row.version, %error,
+                version = row.version, %error,
                 "stored model cannot be read; the subject is not in the registry"
             ),
         }

@@ -3,7 +3,7 @@
 use super::error::ServiceError;
 use super::keys::Principal;
 use super::{Service, walks};
-use crate::mocap::{PositionsFormat, maybe_decompress, parse_amc, write_positions};
+use crate::mocap::{PositionsFormat, write_positions};
 
 impl Service {
     /// Forward kinematics of an uploaded walk: the NDJSON positions document (header line, then
@@ -18,24 +18,9 @@ impl Service {
         let limits = self.config().walks.clone();
         self.cpu
             .run(move || -> Result<Vec<u8>, ServiceError> {
-                let skeleton = walks::read_skeleton(&asf, &limits)?;
-                let reader = maybe_decompress(&*amc).map_err(|e| ServiceError::Upload {
-                    part: "amc".into(),
-                    error: Box::new(
-                        crate::mocap::ParseError::at_line(
-                            0,
-                            crate::mocap::ParseErrorKind::Io(e.to_string()),
-                        )
-                        .in_source("amc"),
-                    ),
-                })?;
-                let mut motion = parse_amc(reader, &skeleton, &limits.read).map_err(|e| {
-                    ServiceError::Upload {
-                        part: "amc".into(),
-                        error: Box::new(e.in_source("amc")),
-                    }
-                })?;
-                motion.frame_rate_hz = limits.frame_rate_hz;
+                let mut budget = walks::Budget::new(&limits);
+                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
+                let motion = walks::read_motion(&skeleton, &amc, &limits, &mut budget)?;
                 write_positions(&skeleton, &motion, PositionsFormat::Ndjson, Vec::new())
                     .map_err(|e| ServiceError::Internal(format!("positions: {e}")))
             })

@@ -79,25 +79,58 @@ pub struct VerifyOutcome {
     pub pipeline: String,
 }
 
-fn options(request: &IdentifyRequest) -> Result<IdentifyOptions, ServiceError> {
+/// The options of a request. The deployment owns the decision: a caller may ask for a stricter
+/// threshold or speed floor than the deployment's, and only an admin key for a looser one.
+fn options(
+    request: &IdentifyRequest,
+    who: &Principal,
+    config: &super::ServiceConfig,
+) -> Result<IdentifyOptions, ServiceError> {
     let mut options = IdentifyOptions::default();
     if !(1..=100).contains(&request.top_k) {
         return Err(ServiceError::invalid("top_k", "between 1 and 100"));
     }
     options.top_k = request.top_k;
+    options.threshold = config.threshold;
+    options.quality.min_speed_m_s = config.min_speed_m_s;
+    let admin = who.require(Scope::Admin).is_ok();
     if let Some(threshold) = request.threshold {
-        if !threshold.is_finite() {
-            return Err(ServiceError::invalid("threshold", "a finite number"));
+        if !(threshold.is_finite() && threshold.abs() <= 1e6) {
+            return Err(ServiceError::invalid(
+                "threshold",
+                "a finite number between -1000000 and 1000000",
+            ));
+        }
+        if threshold < config.threshold && !admin {
+            return Err(ServiceError::Forbidden("admin"));
         }
         options.threshold = threshold;
     }
     if let Some(speed) = request.min_speed_m_s {
-        if !(speed.is_finite() && speed >= 0.0) {
-            return Err(ServiceError::invalid("min_speed_m_s", "a number >= 0"));
+        if !(speed.is_finite() && (0.0..=100.0).contains(&speed)) {
+            return Err(ServiceError::invalid(
+                "min_speed_m_s",
+                "a number from 0 to 100",
+            ));
+        }
+        if speed < config.min_speed_m_s && !admin {
+            return Err(ServiceError::Forbidden("admin"));
         }
         options.quality.min_speed_m_s = speed;
     }
     Ok(options)
+}
+
+/// A number for the answer: finite whatever the arithmetic did (an overflow to minus infinity
+/// reads as the lowest finite value, far below any threshold).
+fn finite(value: f64) -> f64 {
+    if value.is_finite() {
+        value
+    } else if value > 0.0 {
+        f64::MAX
+    } else {
+        f64::MIN
+    }
 }
 
 fn model_error(error: ModelError) -> ServiceError {
@@ -182,7 +215,7 @@ impl Service {
         request_id: Option<&str>,
     ) -> Result<Recognition, ServiceError> {
         who.require(Scope::Identify)?;
-        let options = options(&request)?;
+        let options = options(&request, who, self.config())?;
         let asf = request
             .asf
             .ok_or_else(|| ServiceError::invalid("asf", "identify needs the probe's skeleton"))?;
@@ -194,8 +227,9 @@ impl Service {
         let (walk, quality, shortlisted) = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
-                let skeleton = walks::read_skeleton(&asf, &limits)?;
-                let walk = walks::read_walk(skeleton, &amc, &limits)?;
+                let mut budget = walks::Budget::new(&limits);
+                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
+                let walk = walks::read_walk(skeleton, &amc, &limits, &mut budget)?;
                 let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
                 let shortlisted = screen_gallery(&scan, &walk.motion, keep)?;
                 Ok((walk, quality, shortlisted))
@@ -231,9 +265,9 @@ impl Service {
             .map(|c| RankedCandidate {
                 subject_id: c.subject.clone(),
                 model_version: version_of(&c.subject),
-                score: c.score,
-                log_likelihood: c.log_likelihood,
-                log_likelihood_per_frame: c.log_likelihood_per_frame,
+                score: finite(c.score),
+                log_likelihood: finite(c.log_likelihood),
+                log_likelihood_per_frame: finite(c.log_likelihood_per_frame),
             })
             .collect();
         let outcome = match (&identification.decision, &identification.subject) {
@@ -287,7 +321,7 @@ impl Service {
         request_id: Option<&str>,
     ) -> Result<VerifyOutcome, ServiceError> {
         who.require(Scope::Identify)?;
-        let options = options(&request)?;
+        let options = options(&request, who, self.config())?;
         let registered = self.active_model(subject_id).await?;
         let asf = match request.asf {
             Some(asf) => asf,
@@ -305,8 +339,9 @@ impl Service {
         let verification = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
-                let skeleton = walks::read_skeleton(&asf, &limits)?;
-                let walk = walks::read_walk(skeleton, &amc, &limits)?;
+                let mut budget = walks::Budget::new(&limits);
+                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
+                let walk = walks::read_walk(skeleton, &amc, &limits, &mut budget)?;
                 verify(&model, &walk.skeleton, &walk.motion, &options).map_err(model_error)
             })
             .await??;
@@ -327,9 +362,9 @@ impl Service {
             candidate: RankedCandidate {
                 subject_id: subject_id.to_string(),
                 model_version: registered.version,
-                score: verification.candidate.score,
-                log_likelihood: verification.candidate.log_likelihood,
-                log_likelihood_per_frame: verification.candidate.log_likelihood_per_frame,
+                score: finite(verification.candidate.score),
+                log_likelihood: finite(verification.candidate.log_likelihood),
+                log_likelihood_per_frame: finite(verification.candidate.log_likelihood_per_frame),
             },
             threshold: verification.threshold,
             quality: verification.quality,

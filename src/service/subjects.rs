@@ -4,8 +4,7 @@ use super::error::ServiceError;
 use super::time::{is_date, now_ms, random_hex, today};
 use super::walks::{self, Quality};
 use super::{Principal, Scope, Service};
-use crate::features::FeatureLayout;
-use crate::store::{Erasure, ModelRow, NewSubject, SampleRow, StoreError, SubjectRow};
+use crate::store::{Erasure, NewSubject, SampleRow, StoreError, SubjectRow};
 
 /// A subject to create.
 #[derive(Debug, Clone)]
@@ -74,6 +73,24 @@ pub fn check_subject_id(id: &str) -> Result<(), ServiceError> {
     }
 }
 
+/// Checks what creating a subject and importing one both require: the id, a display name and a
+/// consent reference of 1 to 200 printable characters, and a retention date (when given) that
+/// is a real `YYYY-MM-DD` date not yet passed.
+pub fn check_subject(request: &CreateSubject) -> Result<(), ServiceError> {
+    check_subject_id(&request.id)?;
+    check_text("display_name", &request.display_name, 200)?;
+    check_text("consent_ref", &request.consent_ref, 200)?;
+    if let Some(date) = &request.retain_until {
+        if !is_date(date) {
+            return Err(ServiceError::invalid("retain_until", "a date YYYY-MM-DD"));
+        }
+        if date.as_str() < today().as_str() {
+            return Err(ServiceError::invalid("retain_until", "the date has passed"));
+        }
+    }
+    Ok(())
+}
+
 fn check_text(field: &str, value: &str, max: usize) -> Result<(), ServiceError> {
     if value.trim().is_empty() || value.chars().count() > max || value.chars().any(char::is_control)
     {
@@ -94,17 +111,7 @@ impl Service {
         request_id: Option<&str>,
     ) -> Result<SubjectRow, ServiceError> {
         who.require(Scope::Enroll)?;
-        check_subject_id(&request.id)?;
-        check_text("display_name", &request.display_name, 200)?;
-        check_text("consent_ref", &request.consent_ref, 200)?;
-        if let Some(date) = &request.retain_until {
-            if !is_date(date) {
-                return Err(ServiceError::invalid("retain_until", "a date YYYY-MM-DD"));
-            }
-            if date.as_str() < today().as_str() {
-                return Err(ServiceError::invalid("retain_until", "the date has passed"));
-            }
-        }
+        check_subject(&request)?;
         let new = NewSubject {
             id: request.id.clone(),
             display_name: request.display_name,
@@ -129,7 +136,11 @@ impl Service {
             "ok",
         )
         .await;
-        self.subject(who, &new.id).await
+        // The creator sees what it made, whether or not its key may read subjects.
+        self.store()
+            .subject(&new.id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "subject", &new.id))
     }
 
     /// One subject.
@@ -215,33 +226,35 @@ impl Service {
             .subject_skeleton(subject_id)
             .await
             .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        let stored = self.store().sample_count(subject_id).await?;
+        let most = self.config().max_samples_per_subject;
+        if stored as usize + upload.amcs.len() > most {
+            return Err(ServiceError::Conflict(format!(
+                "the subject has {stored} samples and may have at most {most}; delete some first"
+            )));
+        }
         let limits = self.config().walks.clone();
         let new_asf = upload.asf.clone();
         let amcs = upload.amcs;
-        // Parse everything on the CPU pool: the skeleton once, then every motion.
+        // Parse on the CPU pool: the skeleton once, then the motions one at a time (each is
+        // dropped once its quality is known), all within the request's decompression budget.
         let parsed = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
+                let mut budget = walks::Budget::new(&limits);
                 let stored = match &stored_asf {
-                    Some(bytes) => Some(walks::read_skeleton(bytes, &limits)?),
+                    Some(bytes) => Some(walks::read_skeleton(
+                        bytes,
+                        &limits,
+                        &mut walks::Budget::new(&limits),
+                    )?),
                     None => None,
                 };
                 let (skeleton, asf_bytes) = match (&new_asf, stored) {
                     (Some(bytes), stored) => {
-                        let skeleton = walks::read_skeleton(bytes, &limits)?;
+                        let skeleton = walks::read_skeleton(bytes, &limits, &mut budget)?;
                         if let Some(stored) = &stored {
-                            let (old, new) = (
-                                FeatureLayout::joint_angles(stored),
-                                FeatureLayout::joint_angles(&skeleton),
-                            );
-                            if old != new {
-                                let (missing, extra) = old.difference(&new);
-                                return Err(ServiceError::LayoutMismatch(
-                                    crate::features::FeatureError::LayoutMismatch { missing, extra }
-                                        .to_string()
-                                        + " (compared with the subject's stored skeleton)",
-                                ));
-                            }
+                            super::subject_models::same_layout(stored, &skeleton)?;
                         }
                         (skeleton, bytes.clone())
                     }
@@ -253,13 +266,16 @@ impl Service {
                         ));
                     }
                 };
-                let results: Vec<_> = amcs
-                    .into_iter()
-                    .map(|(name, bytes)| {
-                        let walk = walks::read_walk(skeleton.clone(), &bytes, &limits);
-                        (name, bytes, walk)
-                    })
-                    .collect();
+                let mut results = Vec::with_capacity(amcs.len());
+                for (name, bytes) in amcs {
+                    let read = match walks::read_walk(skeleton.clone(), &bytes, &limits, &mut budget)
+                    {
+                        Ok(walk) => Ok((walk.motion.frames(), walks::quality(&walk, None))),
+                        Err(error @ ServiceError::PayloadTooLarge(_)) => return Err(error),
+                        Err(error) => Err(error),
+                    };
+                    results.push((name, bytes, read));
+                }
                 Ok((asf_bytes, results))
             })
             .await??;
@@ -269,20 +285,19 @@ impl Service {
             rejected: Vec::new(),
         };
         let mut accepted = Vec::new();
-        for (name, bytes, walk) in results {
-            let walk = match walk {
-                Ok(walk) => walk,
+        for (name, bytes, read) in results {
+            let (frames, quality) = match read {
+                Ok(read) => read,
                 Err(error) => {
                     outcome.rejected.push((name, error));
                     continue;
                 }
             };
-            let quality = walks::quality(&walk, None);
             let row = SampleRow {
                 id: random_hex(8),
                 subject_id: subject_id.to_string(),
                 created_at: now_ms(),
-                frames: walk.motion.frames() as i64,
+                frames: frames as i64,
                 quality_json: serde_json::to_string(&quality).unwrap_or_default(),
             };
             accepted.push((row, bytes, name, quality));
@@ -347,63 +362,6 @@ impl Service {
             Some(subject_id),
             request_id,
             &format!("sample={sample_id}"),
-        )
-        .await;
-        Ok(())
-    }
-
-    /// Every model version of a subject.
-    pub async fn models(
-        &self,
-        who: &Principal,
-        subject_id: &str,
-    ) -> Result<(SubjectRow, Vec<ModelRow>), ServiceError> {
-        let subject = self.subject(who, subject_id).await?;
-        Ok((subject, self.store().models_of(subject_id).await?))
-    }
-
-    /// One model version.
-    pub async fn model(
-        &self,
-        who: &Principal,
-        subject_id: &str,
-        version: i64,
-    ) -> Result<(SubjectRow, ModelRow), ServiceError> {
-        let subject = self.subject(who, subject_id).await?;
-        let row = self
-            .store()
-            .model(subject_id, version)
-            .await
-            .map_err(|e| ServiceError::from_store(e, "model version", &version.to_string()))?;
-        Ok((subject, row))
-    }
-
-    /// Makes an older (or newer) version the active one.
-    pub async fn activate_model(
-        &self,
-        who: &Principal,
-        subject_id: &str,
-        version: i64,
-        request_id: Option<&str>,
-    ) -> Result<(), ServiceError> {
-        who.require(Scope::Enroll)?;
-        let _writes = self.registry_writes.lock().await;
-        let row = self
-            .store()
-            .model(subject_id, version)
-            .await
-            .map_err(|e| ServiceError::from_store(e, "model version", &version.to_string()))?;
-        let mut model = crate::model::SubjectModel::from_json(&row.model_json)
-            .map_err(|e| ServiceError::Internal(e.to_string()))?;
-        model.subject = subject_id.to_string();
-        self.store().activate_model(subject_id, version).await?;
-        self.register(subject_id, version, row.pipeline, model);
-        self.audit(
-            &who.key_id,
-            "model.activate",
-            Some(subject_id),
-            request_id,
-            &format!("version={version}"),
         )
         .await;
         Ok(())

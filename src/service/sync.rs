@@ -38,7 +38,7 @@ impl Service {
                         Ok(Some(notification)) => {
                             let subject_id = notification.payload().to_string();
                             if let Err(error) = service.refresh_subject(&subject_id).await {
-                                tracing::error!(%subject_id, %error, "registry refresh failed");
+                                tracing::error!(%error, "registry refresh failed");
                             }
                         }
                         // The connection was lost (and is re-made on the next call):
@@ -78,14 +78,14 @@ impl Service {
         match self.store().active_model(subject_id).await? {
             None => {
                 if self.unregister(subject_id) {
-                    tracing::info!(%subject_id, "subject left the registry (changed elsewhere)");
+                    tracing::info!("a subject left the registry (changed elsewhere)");
                 }
             }
             Some(row) => {
                 if self.registry().get(subject_id).map(|m| m.version) == Some(row.version) {
                     return Ok(());
                 }
-                tracing::info!(%subject_id, version = row.version, "registry entry refreshed");
+                tracing::info!(version = row.version, "registry entry refreshed");
                 let compact = row
                     .compact
                     .as_deref()

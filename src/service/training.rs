@@ -151,7 +151,7 @@ impl Service {
                     .await;
                 match claimed {
                     Ok(Some(job)) => {
-                        tracing::info!(job_id = %job.id, subject_id = %job.subject_id, "training job claimed");
+                        tracing::info!(job_id = %job.id, "training job claimed");
                         tokio::spawn(Arc::clone(&self).run_job(job, admission));
                     }
                     Ok(None) => break,
@@ -260,12 +260,25 @@ impl Service {
             Arc::clone(&done),
         ));
         let reported = Arc::clone(&done);
+        let max_frames = self.config().max_training_frames;
         let trained = admission
             .run(move || -> Result<_, ServiceError> {
                 let mut walks_read = Vec::with_capacity(blobs.len());
+                let mut frames = 0usize;
                 for blob in &blobs {
-                    let skeleton = walks::read_skeleton(&blob.skeleton_asf, &limits)?;
-                    let walk = walks::read_walk(skeleton, &blob.amc, &limits)?;
+                    let mut budget = walks::Budget::new(&limits);
+                    let skeleton = walks::read_skeleton(&blob.skeleton_asf, &limits, &mut budget)?;
+                    let walk = walks::read_walk(skeleton, &blob.amc, &limits, &mut budget)?;
+                    frames += walk.motion.frames();
+                    if frames > max_frames {
+                        return Err(ServiceError::invalid(
+                            "samples",
+                            format!(
+                                "the samples hold more than {max_frames} frames; delete some \
+                                 before training"
+                            ),
+                        ));
+                    }
                     walks_read.push((blob.id.clone(), walk));
                 }
                 let training: Vec<TrainingWalk<'_>> = walks_read

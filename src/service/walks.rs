@@ -2,14 +2,23 @@
 
 use super::error::ServiceError;
 use crate::features::FeatureLayout;
-use crate::mocap::{Motion, ReadOptions, Skeleton, maybe_decompress, parse_amc, parse_asf};
+use crate::mocap::{
+    Motion, ParseErrorKind, ReadOptions, Skeleton, maybe_decompress, parse_amc, parse_asf,
+};
 use serde::Serialize;
+use std::io::{BufRead, Read};
+
+/// Largest absolute channel value of an uploaded walk (degrees, or the skeleton's length unit):
+/// anything beyond is not a human motion, and would only push scores towards overflow.
+pub const MAX_ABS_CHANNEL_VALUE: f64 = 1e5;
 
 /// Limits on uploaded walks.
 #[derive(Debug, Clone)]
 pub struct WalkLimits {
-    /// Reader limits (bytes after decompression, line length, frames).
+    /// Reader limits per file (bytes after decompression, line length, frames).
     pub read: ReadOptions,
+    /// Bytes all the files of one request may decompress to, together.
+    pub max_request_bytes: u64,
     /// Fewest frames a walk may have (the quality gate).
     pub min_frames: usize,
     /// Frame rate assumed for uploads (AMC stores none).
@@ -22,6 +31,7 @@ impl Default for WalkLimits {
             read: ReadOptions::default()
                 .max_input_bytes(64 * 1024 * 1024)
                 .max_frames(100_000),
+            max_request_bytes: 128 * 1024 * 1024,
             min_frames: 60,
             frame_rate_hz: crate::mocap::CMU_FRAME_RATE_HZ,
         }
@@ -70,10 +80,136 @@ fn io_error(part: &str, error: std::io::Error) -> ServiceError {
     )
 }
 
+/// What the files of one request may still decompress to.
+#[derive(Debug, Clone)]
+pub struct Budget {
+    remaining: u64,
+    total: u64,
+}
+
+impl Budget {
+    /// The whole budget of one request.
+    pub fn new(limits: &WalkLimits) -> Budget {
+        Budget {
+            remaining: limits.max_request_bytes,
+            total: limits.max_request_bytes,
+        }
+    }
+
+    /// Reader options for the next file: the per-file limit, or what is left if that is less.
+    fn options(&self, limits: &WalkLimits) -> ReadOptions {
+        let mut read = limits.read.clone();
+        read.max_input_bytes = read.max_input_bytes.min(self.remaining);
+        read
+    }
+
+    fn binds(&self, limits: &WalkLimits) -> bool {
+        self.remaining < limits.read.max_input_bytes
+    }
+
+    fn too_large(&self) -> ServiceError {
+        ServiceError::PayloadTooLarge(format!(
+            "the request's files decompress to more than {} MiB together",
+            self.total >> 20
+        ))
+    }
+}
+
+/// A reader that counts the bytes consumed from it.
+struct Counting<'a, R> {
+    inner: R,
+    count: &'a mut u64,
+}
+
+impl<R: BufRead> Read for Counting<'_, R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        *self.count += n as u64;
+        Ok(n)
+    }
+}
+
+impl<R: BufRead> BufRead for Counting<'_, R> {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        self.inner.fill_buf()
+    }
+
+    fn consume(&mut self, amount: usize) {
+        *self.count += amount as u64;
+        self.inner.consume(amount);
+    }
+}
+
+/// Runs `parse` on the decompressed bytes of `part` within the request's budget.
+fn within_budget<T>(
+    part: &str,
+    bytes: &[u8],
+    limits: &WalkLimits,
+    budget: &mut Budget,
+    parse: impl FnOnce(&mut dyn BufRead, &ReadOptions) -> Result<T, crate::mocap::ParseError>,
+) -> Result<T, ServiceError> {
+    let options = budget.options(limits);
+    let mut reader = maybe_decompress(bytes).map_err(|e| io_error(part, e))?;
+    let mut used = 0u64;
+    let result = parse(
+        &mut Counting {
+            inner: &mut reader,
+            count: &mut used,
+        },
+        &options,
+    );
+    budget.remaining = budget.remaining.saturating_sub(used);
+    match result {
+        Ok(value) => Ok(value),
+        Err(error)
+            if matches!(error.kind, ParseErrorKind::InputTooLarge { .. })
+                && budget.binds(limits) =>
+        {
+            Err(budget.too_large())
+        }
+        Err(error) => Err(upload_error(part, error)),
+    }
+}
+
 /// Parses an ASF upload.
-pub fn read_skeleton(bytes: &[u8], limits: &WalkLimits) -> Result<Skeleton, ServiceError> {
-    let reader = maybe_decompress(bytes).map_err(|e| io_error("asf", e))?;
-    parse_asf(reader, &limits.read).map_err(|e| upload_error("asf", e))
+pub fn read_skeleton(
+    bytes: &[u8],
+    limits: &WalkLimits,
+    budget: &mut Budget,
+) -> Result<Skeleton, ServiceError> {
+    within_budget("asf", bytes, limits, budget, |reader, options| {
+        parse_asf(reader, options)
+    })
+}
+
+/// Parses an AMC upload against `skeleton` (no quality gate), refusing values beyond
+/// [`MAX_ABS_CHANNEL_VALUE`].
+pub fn read_motion(
+    skeleton: &Skeleton,
+    amc: &[u8],
+    limits: &WalkLimits,
+    budget: &mut Budget,
+) -> Result<Motion, ServiceError> {
+    let mut motion = within_budget("amc", amc, limits, budget, |reader, options| {
+        parse_amc(reader, skeleton, options)
+    })?;
+    motion.frame_rate_hz = limits.frame_rate_hz;
+    let width = motion.layout.width().max(1);
+    if let Some((index, value)) = motion
+        .iter_frames()
+        .flatten()
+        .enumerate()
+        .find(|(_, v)| v.abs() > MAX_ABS_CHANNEL_VALUE)
+    {
+        return Err(ServiceError::QualityGate {
+            code: "implausible-values",
+            reason: format!(
+                "frame {} holds {value}, beyond the {MAX_ABS_CHANNEL_VALUE} a walk can have",
+                motion.first_frame + (index / width) as u64
+            ),
+        });
+    }
+    Ok(motion)
 }
 
 /// Parses an AMC upload against `skeleton`, then applies the quality gate.
@@ -81,11 +217,9 @@ pub fn read_walk(
     skeleton: Skeleton,
     amc: &[u8],
     limits: &WalkLimits,
+    budget: &mut Budget,
 ) -> Result<Walk, ServiceError> {
-    let reader = maybe_decompress(amc).map_err(|e| io_error("amc", e))?;
-    let mut motion =
-        parse_amc(reader, &skeleton, &limits.read).map_err(|e| upload_error("amc", e))?;
-    motion.frame_rate_hz = limits.frame_rate_hz;
+    let motion = read_motion(&skeleton, amc, limits, budget)?;
     if motion.frames() < limits.min_frames {
         return Err(ServiceError::QualityGate {
             code: "too-short",

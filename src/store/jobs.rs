@@ -152,6 +152,21 @@ impl Store {
         Ok(row.as_ref().map(from_row).transpose()?)
     }
 
+    /// Hands every job `owner` is running back to the queue (a graceful stop): another replica
+    /// takes them at once, and the interrupted attempt is not counted. Returns how many.
+    pub async fn release_jobs(&self, owner: &str, now: i64) -> Result<u64, StoreError> {
+        let done = sqlx::query(
+            "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL, progress = 0, \
+             updated_at = $1, attempts = CASE WHEN attempts > 0 THEN attempts - 1 ELSE 0 END \
+             WHERE owner = $2 AND state = 'running'",
+        )
+        .bind(now)
+        .bind(owner)
+        .execute(self.pool())
+        .await?;
+        Ok(done.rows_affected())
+    }
+
     /// Extends `owner`'s lease on a running job; false when the job is no longer its own.
     pub async fn renew_lease(
         &self,

@@ -91,13 +91,19 @@ impl Store {
         Ok(())
     }
 
-    /// Sets when a key expires (the grace period of a rotation).
-    pub async fn expire_key(&self, id: &str, at: i64) -> Result<(), StoreError> {
-        let done = sqlx::query("UPDATE api_keys SET expires_at = $1 WHERE id = $2")
-            .bind(at)
-            .bind(id)
-            .execute(self.pool())
-            .await?;
+    /// Makes a live key expire at `at` (the grace period of a rotation); an earlier expiry
+    /// stays, and an expired or revoked key is [`StoreError::NotFound`].
+    pub async fn expire_key(&self, id: &str, at: i64, now: i64) -> Result<(), StoreError> {
+        let done = sqlx::query(
+            "UPDATE api_keys SET expires_at = CASE WHEN expires_at IS NULL OR expires_at > $1 \
+             THEN $1 ELSE expires_at END WHERE id = $2 AND revoked_at IS NULL \
+             AND (expires_at IS NULL OR expires_at > $3)",
+        )
+        .bind(at)
+        .bind(id)
+        .bind(now)
+        .execute(self.pool())
+        .await?;
         if done.rows_affected() == 0 {
             return Err(StoreError::NotFound);
         }

@@ -5,6 +5,8 @@
 //! as the uploaded bytes.
 
 mod audit;
+mod bundle_keys;
+mod files;
 mod idempotency;
 mod jobs;
 mod keys;
@@ -13,7 +15,8 @@ mod samples;
 mod subjects;
 
 pub use audit::AuditRow;
-pub use idempotency::{IdempotencyClaim, IdempotencyRow};
+pub use bundle_keys::BundleKeyRow;
+pub use idempotency::{IdempotencyClaim, IdempotencyRow, NewClaim};
 pub use jobs::JobRow;
 pub use keys::KeyRow;
 pub use models::{ModelRow, ScoringRow};
@@ -72,6 +75,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         "compact models",
         include_str!("../../migrations/0003_compact_models.sql"),
     ),
+    (
+        4,
+        "hardening",
+        include_str!("../../migrations/0004_hardening.sql"),
+    ),
 ];
 
 /// The PostgreSQL channel on which committed changes of a subject's registry entry are announced
@@ -114,8 +122,16 @@ pub struct Store {
 }
 
 impl Store {
-    /// Connects to `url` (`sqlite://path?mode=rwc`, `sqlite::memory:`, `postgres://...`).
+    /// Connects to `url` (`sqlite://path?mode=rwc`, `sqlite::memory:`, `postgres://...`). A
+    /// SQLite file is made readable by its owner only (0600, and so are its WAL and shared
+    /// memory files), and every SQLite connection overwrites deleted content (`secure_delete`).
     pub async fn connect(url: &str) -> Result<Store, StoreError> {
+        Store::connect_with(url, 8).await
+    }
+
+    /// [`Store::connect`] with a pool of at most `max_connections` PostgreSQL connections
+    /// (SQLite always uses one).
+    pub async fn connect_with(url: &str, max_connections: u32) -> Result<Store, StoreError> {
         install_default_drivers();
         // SQLite has one writer: one connection serialises writes (no SQLITE_BUSY on a read
         // transaction upgrading to a write) and keeps an in-memory database alive.
@@ -129,31 +145,62 @@ impl Store {
                 "unsupported database URL scheme (use sqlite: or postgres:)".into(),
             )));
         };
-        let pool = AnyPoolOptions::new()
-            .max_connections(if sqlite { 1 } else { 8 })
+        let file = sqlite_file(url);
+        if let Some(path) = &file {
+            files::make_private(path).map_err(|e| {
+                StoreError::Database(sqlx::Error::Configuration(
+                    format!("cannot prepare {}: {e}", path.display()).into(),
+                ))
+            })?;
+        }
+        let mut options = AnyPoolOptions::new()
+            .max_connections(if sqlite { 1 } else { max_connections.max(2) })
             .min_connections(if sqlite { 1 } else { 0 })
-            .idle_timeout(None)
-            .connect(url)
-            .await?;
+            .idle_timeout(None);
         if sqlite {
-            // WAL: other processes (the `keys` CLI) can read and write while the server runs.
-            sqlx::query("PRAGMA journal_mode = WAL")
-                .execute(&pool)
-                .await
-                .ok();
-            // FULL: a commit is on disk (WAL fsynced) before the caller hears 2xx, so an answered
-            // write survives a power cut as well as a killed process.
-            sqlx::query("PRAGMA synchronous = FULL")
-                .execute(&pool)
-                .await?;
-            sqlx::query("PRAGMA busy_timeout = 5000")
-                .execute(&pool)
-                .await?;
-            sqlx::query("PRAGMA foreign_keys = ON")
-                .execute(&pool)
-                .await?;
+            // Every connection the pool ever opens gets the same settings (a recycled
+            // connection would otherwise lose them).
+            options = options.after_connect(|conn, _| {
+                Box::pin(async move {
+                    // WAL: other processes (the `keys` CLI) can read and write while the server
+                    // runs.
+                    sqlx::query("PRAGMA journal_mode = WAL")
+                        .execute(&mut *conn)
+                        .await
+                        .ok();
+                    // FULL: a commit is on disk (WAL fsynced) before the caller hears 2xx, so an
+                    // answered write survives a power cut as well as a killed process.
+                    for pragma in [
+                        "PRAGMA synchronous = FULL",
+                        "PRAGMA busy_timeout = 5000",
+                        "PRAGMA foreign_keys = ON",
+                        // Deleted rows and freed pages are overwritten with zeros, so an erased
+                        // subject's bytes do not linger in free pages.
+                        "PRAGMA secure_delete = ON",
+                    ] {
+                        sqlx::query(pragma).execute(&mut *conn).await?;
+                    }
+                    Ok(())
+                })
+            });
+        }
+        let pool = options.connect(url).await?;
+        if let Some(path) = &file {
+            files::make_companions_private(path);
         }
         Ok(Store { pool, backend })
+    }
+
+    /// After an erasure on SQLite: copies every page into the database file and truncates the
+    /// WAL, so no earlier version of an erased page survives in the WAL. Nothing on PostgreSQL
+    /// (dead rows stay until `VACUUM`; see the README).
+    pub async fn purge_erased(&self) -> Result<(), StoreError> {
+        if self.backend == Backend::Sqlite {
+            sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+                .fetch_all(&self.pool)
+                .await?;
+        }
+        Ok(())
     }
 
     /// Applies every migration not yet applied.
@@ -199,4 +246,16 @@ impl Store {
     pub(crate) fn pool(&self) -> &AnyPool {
         &self.pool
     }
+}
+
+/// The file behind a SQLite URL (`sqlite://path?...`, `sqlite:path`); `None` in memory.
+fn sqlite_file(url: &str) -> Option<std::path::PathBuf> {
+    let rest = url
+        .strip_prefix("sqlite://")
+        .or_else(|| url.strip_prefix("sqlite:"))?;
+    let path = rest.split('?').next().unwrap_or_default();
+    if path.is_empty() || path.starts_with(":memory:") || url.contains("mode=memory") {
+        return None;
+    }
+    Some(std::path::PathBuf::from(path))
 }

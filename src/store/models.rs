@@ -255,17 +255,19 @@ impl Store {
         Ok(())
     }
 
-    /// Creates a subject with its model versions (an imported bundle), in one transaction.
+    /// Creates a subject with its skeleton and model versions (an imported bundle), in one
+    /// transaction.
     pub async fn import_subject(
         &self,
         subject: &super::NewSubject,
+        skeleton_asf: Option<&[u8]>,
         models: &[ModelRow],
         active_version: Option<i64>,
     ) -> Result<(), StoreError> {
         let mut tx = self.pool().begin().await?;
         sqlx::query(
-            "INSERT INTO subjects (id, display_name, consent_ref, retain_until, created_at, active_version) \
-             VALUES ($1, $2, $3, $4, $5, $6)",
+            "INSERT INTO subjects (id, display_name, consent_ref, retain_until, created_at, \
+             active_version, skeleton_asf) VALUES ($1, $2, $3, $4, $5, $6, $7)",
         )
         .bind(&subject.id)
         .bind(&subject.display_name)
@@ -273,6 +275,7 @@ impl Store {
         .bind(&subject.retain_until)
         .bind(subject.created_at)
         .bind(active_version)
+        .bind(skeleton_asf)
         .execute(&mut *tx)
         .await?;
         for row in models {

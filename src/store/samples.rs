@@ -142,7 +142,7 @@ impl Store {
             .map_err(StoreError::from)
     }
 
-    /// Deletes one sample of a subject.
+    /// Deletes one sample of a subject and purges its bytes from the store's files.
     pub async fn delete_sample(&self, subject_id: &str, id: &str) -> Result<(), StoreError> {
         let done = sqlx::query("DELETE FROM samples WHERE subject_id = $1 AND id = $2")
             .bind(subject_id)
@@ -152,6 +152,15 @@ impl Store {
         if done.rows_affected() == 0 {
             return Err(StoreError::NotFound);
         }
-        Ok(())
+        self.purge_erased().await
+    }
+
+    /// Number of samples a subject has.
+    pub async fn sample_count(&self, subject_id: &str) -> Result<i64, StoreError> {
+        let row = sqlx::query("SELECT COUNT(*) AS n FROM samples WHERE subject_id = $1")
+            .bind(subject_id)
+            .fetch_one(self.pool())
+            .await?;
+        Ok(row.try_get("n")?)
     }
 }

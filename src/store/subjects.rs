@@ -148,7 +148,8 @@ impl Store {
         Ok(row.try_get("skeleton_asf")?)
     }
 
-    /// Deletes a subject and everything derived from it, in one transaction.
+    /// Deletes a subject and everything derived from it, in one transaction, then purges the
+    /// deleted bytes from the store's files ([`Store::purge_erased`]).
     pub async fn erase_subject(&self, id: &str) -> Result<Erasure, StoreError> {
         let mut tx = self.pool().begin().await?;
         let samples = sqlx::query("DELETE FROM samples WHERE subject_id = $1")
@@ -175,30 +176,14 @@ impl Store {
             tx.rollback().await?;
             return Err(StoreError::NotFound);
         }
-        // Stored idempotent answers may repeat the subject (its id, display name, consent): drop
-        // every one that names it. The table holds at most a day of creating calls.
-        let quoted = serde_json::to_string(id).unwrap_or_default();
-        let answers =
-            sqlx::query("SELECT scope, idem_key, body FROM idempotency WHERE body IS NOT NULL")
-                .fetch_all(&mut *tx)
-                .await?;
-        for row in answers {
-            let body: Vec<u8> = row.try_get("body")?;
-            let names_subject = body
-                .windows(quoted.len().max(1))
-                .any(|window| window == quoted.as_bytes());
-            if names_subject {
-                let scope: String = row.try_get("scope")?;
-                let key: String = row.try_get("idem_key")?;
-                sqlx::query("DELETE FROM idempotency WHERE scope = $1 AND idem_key = $2")
-                    .bind(scope)
-                    .bind(key)
-                    .execute(&mut *tx)
-                    .await?;
-            }
-        }
+        // Idempotency records of requests about the subject (its creation, uploads, import).
+        sqlx::query("DELETE FROM idempotency_records WHERE subject_id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
         self.announce(&mut tx, id).await?;
         tx.commit().await?;
+        self.purge_erased().await?;
         Ok(Erasure {
             samples,
             models,
