@@ -1,11 +1,16 @@
 # gaitkeeper service image: build with the Rust toolchain, run on a slim Debian as a non-root user.
 #   docker build -t gaitkeeper .
 #   docker run -p 8080:8080 -v gaitkeeper-data:/data -e GAITKEEPER_ADMIN_KEY=gk_admin_<64 hex> gaitkeeper
+# The data folder is made private to the service's user (0700, files 0600).
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
+# Exactly what the build reads: the manifest and lock, the sources, the migrations and the web
+# console (both embedded in the binary), and the benches the manifest names. `.ci/docker-context`
+# checks in CI that these files suffice.
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY migrations ./migrations
+COPY web ./web
 COPY benches ./benches
 RUN cargo build --release --locked --bin gaitkeeper
 
@@ -14,7 +19,7 @@ RUN apt-get update \
  && apt-get install -y --no-install-recommends ca-certificates curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin gaitkeeper \
- && mkdir -p /data && chown gaitkeeper:gaitkeeper /data
+ && mkdir -p /data && chown gaitkeeper:gaitkeeper /data && chmod 0700 /data
 COPY --from=build /src/target/release/gaitkeeper /usr/local/bin/gaitkeeper
 USER gaitkeeper
 ENV GAITKEEPER_BIND=0.0.0.0:8080 \

@@ -119,18 +119,25 @@ paths:
           minimum: 1
       - name: threshold
         in: query
-        description: Override of the decision threshold on the normalised score (default -2.5).
+        description: |-
+          A stricter decision threshold on the normalised score than the deployment's (default
+          -2.5); a looser one needs an admin key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
+          maximum: 1000000
+          minimum: -1000000
       - name: min_speed_m_s
         in: query
-        description: Override of the quality gate's walking-speed floor in m/s (0 for treadmills; default 0.1).
+        description: |-
+          A higher walking-speed floor of the quality gate in m/s than the deployment's (default
+          0.1); a lower one (0 for treadmills) needs an admin key.
         required: false
         schema:
           type: number
           format: double
+          maximum: 100
           minimum: 0
       requestBody:
         description: 'The probe walk: `asf` and `amc` (plain or gzip)'
@@ -146,8 +153,20 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/IdentifyView'
+        '403':
+          description: A looser threshold or speed floor than the deployment's, without an admin key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '413':
           description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: Not multipart/form-data
           content:
             application/problem+json:
               schema:
@@ -248,7 +267,7 @@ paths:
         required: true
       responses:
         '201':
-          description: Created; the secret is shown once
+          description: Created; the secret is shown once (a replay by Idempotency-Key describes the key without it)
           content:
             application/json:
               schema:
@@ -331,7 +350,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/KeyCreated'
         '404':
-          description: No such live key
+          description: No such live key (revoked and expired keys cannot be rotated)
           content:
             application/problem+json:
               schema:
@@ -364,6 +383,12 @@ paths:
             application/x-ndjson: {}
         '413':
           description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: Not multipart/form-data
           content:
             application/problem+json:
               schema:
@@ -477,6 +502,14 @@ paths:
       - bundles
       operationId: import_bundle
       parameters:
+      - name: allow_unsigned
+        in: query
+        description: |-
+          Accept a bundle that is unsigned or signed by a deployment this one does not trust
+          (admin keys only; every other check still applies). Default false.
+        required: false
+        schema:
+          type: boolean
       - name: Idempotency-Key
         in: header
         description: Makes retries safe
@@ -503,6 +536,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Imported'
+        '403':
+          description: allow_unsigned without an admin key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '409':
           description: The subject exists
           content:
@@ -510,7 +549,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '422':
-          description: Bad checksum or content
+          description: Bad checksum or signature, or content a trained model or a new subject could not have
           content:
             application/problem+json:
               schema:
@@ -602,7 +641,7 @@ paths:
           type: string
       responses:
         '200':
-          description: The subject and every model version (no samples); `checksum` is sha256 of `payload`
+          description: The subject, its skeleton and every model version (no samples); `checksum` is sha256 of `payload`, `signature` this deployment's HMAC
           content:
             application/json:
               schema:
@@ -641,9 +680,10 @@ paths:
         required: true
       responses:
         '200':
-          description: The walk, streamed frame by frame (chunked); errors after the start travel as a trailing comment/event
+          description: 'The walk, sent in chunks: AMC (text/plain), BVH or NDJSON joint positions'
           content:
             text/plain: {}
+            application/x-bvh: {}
             application/x-ndjson: {}
         '404':
           description: No such subject
@@ -854,8 +894,20 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '409':
+          description: No skeleton to read the walks with, or the subject has as many samples as it may
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '413':
-          description: Body too large
+          description: Body too large, or its files decompress to more than the request's budget
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: Not multipart/form-data
           content:
             application/problem+json:
               schema:
@@ -896,6 +948,58 @@ paths:
           description: Deleted
         '404':
           description: No such sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/skeleton:
+    put:
+      tags:
+      - samples
+      operationId: set_skeleton
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      requestBody:
+        description: The ASF file, plain or gzip
+        content:
+          application/octet-stream:
+            schema:
+              type: string
+        required: true
+      responses:
+        '200':
+          description: Stored; it replaces an earlier skeleton
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SubjectView'
+        '404':
+          description: No such subject
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Unreadable ASF, or joint channels other than the stored skeleton's or the active model's
           content:
             application/problem+json:
               schema:
@@ -988,18 +1092,25 @@ paths:
           minimum: 1
       - name: threshold
         in: query
-        description: Override of the decision threshold on the normalised score (default -2.5).
+        description: |-
+          A stricter decision threshold on the normalised score than the deployment's (default
+          -2.5); a looser one needs an admin key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
+          maximum: 1000000
+          minimum: -1000000
       - name: min_speed_m_s
         in: query
-        description: Override of the quality gate's walking-speed floor in m/s (0 for treadmills; default 0.1).
+        description: |-
+          A higher walking-speed floor of the quality gate in m/s than the deployment's (default
+          0.1); a lower one (0 for treadmills) needs an admin key.
         required: false
         schema:
           type: number
           format: double
+          maximum: 100
           minimum: 0
       requestBody:
         description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies'
@@ -1015,6 +1126,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/VerifyView'
+        '403':
+          description: A looser threshold or speed floor than the deployment's, without an admin key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such subject
           content:
@@ -1029,6 +1146,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '413':
           description: Body too large
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: Not multipart/form-data
           content:
             application/problem+json:
               schema:
@@ -1114,7 +1237,15 @@ components:
           description: Always `gaitkeeper-bundle/1`.
         payload:
           type: string
-          description: JSON text of the subject and its model versions.
+          description: JSON text of the subject, its skeleton and its model versions.
+        signature:
+          type:
+          - string
+          - 'null'
+          description: |-
+            `hmac-sha256:<key id>:<hex>` of the format and payload, by the exporting deployment's
+            key. Imports accept this deployment's and trusted deployments' signatures; an admin may
+            import an unsigned or foreign bundle explicitly.
     CandidateView:
       type: object
       description: One subject's scores.
@@ -1213,7 +1344,10 @@ components:
           - integer
           - 'null'
           format: int64
-          description: 'Seed of the sampler (default 0): the same seed gives the same walk.'
+          description: |-
+            Seed of the sampler (default 0): the same seed gives the same walk. At most 2^53 − 1,
+            so every JSON client can write it exactly.
+          maximum: 9007199254740991
           minimum: 0
       additionalProperties: false
     GenerationMethod:
@@ -1329,12 +1463,14 @@ components:
       allOf:
       - $ref: '#/components/schemas/KeyView'
       - type: object
-        required:
-        - key
         properties:
           key:
-            type: string
-            description: 'The secret: send as `Authorization: Bearer <key>`.'
+            type:
+            - string
+            - 'null'
+            description: |-
+              The secret: send as `Authorization: Bearer <key>`. Absent when an Idempotency-Key
+              replays the creation: the secret is never kept.
       description: 'A new key: `key` is shown this once and stored only as a hash.'
     KeyList:
       type: object

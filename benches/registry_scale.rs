@@ -15,7 +15,7 @@ use gaitkeeper::recognition::{CompactModel, Decision, Layouts};
 use gaitkeeper::service::{IdentifyRequest, Service, ServiceConfig};
 use std::time::Instant;
 
-const KEY: &str = "gk_benchadmin_0123456789abcdef0123456789abcdef";
+const KEY: &str = "gk_benchadmin_0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
 const BATCH: usize = 2000;
 
 fn main() {
@@ -67,7 +67,7 @@ async fn one(size: usize) {
         threshold: None,
         min_speed_m_s: None,
     };
-    let who = service.authenticate(KEY).await.expect("key");
+    let who = service.authenticate(KEY, None).await.expect("key");
     let runs = if size >= 100_000 { 20 } else { 50 };
     let mut times = Vec::new();
     let mut top = String::new();

@@ -91,9 +91,11 @@ for ss in ["07", "16", "35", "39"]:
             norm = version["model"]["normalisation"]
             mean, scale = norm["mean"][0], norm["scale"][0]  # nalgebra: [values, rows, cols]
             norm["mean"][0] = [m + rng.gauss(0, 0.5) * s for m, s in zip(mean, scale)]
-            norm["scale"][0] = [s * rng.uniform(0.9, 1.1) for s in scale]
+            # Spreads scaled by up to ±10 %, never below the floor training keeps (1 degree).
+            norm["scale"][0] = [max(s * rng.uniform(0.9, 1.1), 1.0) for s in scale]
         text = json.dumps(copy)
-        call("POST", "/v1/subjects/import", {"format": bundle["format"], "payload": text,
+        # Edited bundles carry no valid signature: the admin key imports them explicitly.
+        call("POST", "/v1/subjects/import?allow_unsigned=true", {"format": bundle["format"], "payload": text,
              "checksum": "sha256:" + hashlib.sha256(text.encode()).hexdigest()})
 print("registry:", call("GET", "/health/ready")["registry_models"])
 PY

@@ -36,6 +36,8 @@ pub struct Options {
     pub request_timeout: std::time::Duration,
     /// Parsing and scoring threads, with no waiting places (`None`: the defaults).
     pub cpu_workers: Option<usize>,
+    /// Any other settings.
+    pub configure: fn(&mut ServiceConfig, &mut HttpConfig),
 }
 
 impl Options {
@@ -47,6 +49,7 @@ impl Options {
             max_upload_bytes: 8 << 20,
             request_timeout: std::time::Duration::from_secs(60),
             cpu_workers: None,
+            configure: |_, _| {},
         }
     }
 }
@@ -80,12 +83,13 @@ impl Server {
                     config.cpu_workers = workers;
                     config.cpu_queue = 0;
                 }
-                let service = Service::open(config).await.expect("service opens");
-                let http_config = HttpConfig {
+                let mut http_config = HttpConfig {
                     max_upload_bytes: options.max_upload_bytes,
                     request_timeout: options.request_timeout,
                     ..HttpConfig::default()
                 };
+                (options.configure)(&mut config, &mut http_config);
+                let service = Service::open(config).await.expect("service opens");
                 let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
                     .await
                     .expect("bind");

@@ -331,3 +331,84 @@ async fn enrollments_survive_sigkill_on_postgres() {
     };
     enrollments_survive_sigkill(&url).await;
 }
+
+/// Replicas started at once on a fresh database with the same bootstrap key all come up, and
+/// agree on one bundle signing key.
+async fn start_together(
+    url: impl Fn(usize) -> std::pin::Pin<Box<dyn std::future::Future<Output = Option<String>>>>,
+) {
+    for round in 0..5 {
+        let Some(url) = url(round).await else { return };
+        let opens = (0..3).map(|_| {
+            let mut config = gaitkeeper::service::ServiceConfig::new(url.clone());
+            config.bootstrap_admin_key = Some(ADMIN_KEY.to_string());
+            gaitkeeper::service::Service::open(config)
+        });
+        let services = futures_util::future::join_all(opens).await;
+        let mut signing = Vec::new();
+        for service in services {
+            let service = service.unwrap_or_else(|e| panic!("round {round}: {e}"));
+            signing.push(service.bundle_keys().signing().id.clone());
+            assert!(service.authenticate(ADMIN_KEY, None).await.is_ok());
+            service.close().await;
+        }
+        signing.dedup();
+        assert_eq!(signing.len(), 1, "round {round}: {signing:?}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replicas_start_together_on_postgres() {
+    start_together(|round| {
+        Box::pin(async move { backends::postgres_url(&format!("race{round}")).await })
+    })
+    .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn replicas_start_together_on_sqlite() {
+    start_together(|round| {
+        Box::pin(async move { Some(backends::sqlite_url(&format!("race{round}"))) })
+    })
+    .await;
+}
+
+/// SIGTERM while training: the process exits promptly and hands its job back, uncounted; the
+/// next server takes it at once (no lease to wait for) and finishes it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_graceful_stop_hands_its_job_back() {
+    let url = backends::sqlite_url("handback");
+    let http = http();
+    let lease = [
+        ("GAITKEEPER_JOB_LEASE_S", "600"),
+        ("GAITKEEPER_JOB_POLL_MS", "100"),
+        ("GAITKEEPER_TRAIN_RESTARTS", "8"),
+    ];
+    let server = Replica::start(&url, &lease).await;
+    enroll(&http, &server, "35", &["01", "02", "05"]).await;
+    let job = train(&http, &server, "35").await;
+    let id = job["id"].as_str().unwrap().to_string();
+    eventually(Duration::from_secs(30), || async {
+        job_state(&http, &server, &id).await == "running"
+    })
+    .await;
+    let took = server.terminate();
+    println!("SIGTERM during training: exited in {took:?}");
+    assert!(took < Duration::from_secs(5), "exit took {took:?}");
+    let store = gaitkeeper::store::Store::connect(&url)
+        .await
+        .expect("store");
+    assert_eq!(store.job(&id).await.expect("job").state, "queued");
+    assert_eq!(store.job_lease(&id).await.expect("lease"), (None, None, 0));
+    store.close().await;
+    let next = Replica::start(&url, &[lease[1]]).await;
+    let done = finished(&http, &next, &id).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
+}
+
+async fn job_state(http: &reqwest::Client, at: &Replica, id: &str) -> String {
+    job(http, at, id).await["state"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string()
+}

@@ -7,7 +7,8 @@ mod backends;
 
 use futures_util::TryStreamExt;
 use gaitkeeper::store::{
-    AuditRow, IdempotencyClaim, JobRow, KeyRow, ModelRow, NewSubject, SampleRow, Store, StoreError,
+    AuditRow, IdempotencyClaim, JobRow, KeyRow, ModelRow, NewClaim, NewSubject, SampleRow, Store,
+    StoreError,
 };
 
 fn subject(id: &str) -> NewSubject {
@@ -189,6 +190,7 @@ async fn contract(url: &str) {
     store
         .import_subject(
             &subject("carol"),
+            Some(b"skeleton"),
             &[ModelRow {
                 version: 1,
                 ..model("carol", "{}")
@@ -199,7 +201,7 @@ async fn contract(url: &str) {
         .unwrap();
     assert!(
         store
-            .import_subject(&subject("carol"), &[], None)
+            .import_subject(&subject("carol"), None, &[], None)
             .await
             .is_err()
     );
@@ -327,7 +329,13 @@ async fn contract(url: &str) {
     };
     store.insert_key(&key).await.unwrap();
     assert_eq!(store.key("k1").await.unwrap(), Some(key.clone()));
-    store.expire_key("k1", 99).await.unwrap();
+    store.expire_key("k1", 99, 10).await.unwrap();
+    // A later expiry never extends the key, and an expired key cannot be given a new one.
+    store.expire_key("k1", 500, 10).await.unwrap();
+    assert!(matches!(
+        store.expire_key("k1", 5_000, 100).await,
+        Err(StoreError::NotFound)
+    ));
     store.revoke_key("k1", 50).await.unwrap();
     assert!(matches!(
         store.revoke_key("k1", 51).await,
@@ -364,35 +372,92 @@ async fn contract(url: &str) {
         None
     );
 
-    // Idempotency.
+    // Idempotency: a claim, a concurrent duplicate, completion and replay; a claim whose lease
+    // lapsed is taken over; records of a subject go with its erasure.
+    let claim = |key: &'static str, fingerprint: &'static str, now: i64| NewClaim {
+        key_id: "k1",
+        idem_key: key,
+        route: "POST /v1/subjects",
+        fingerprint,
+        subject_id: Some("bob"),
+        now,
+        lease_until: now + 100,
+    };
     assert_eq!(
-        store.claim_idempotency("k1", "x", "fp", 10).await.unwrap(),
+        store
+            .claim_idempotency(&claim("x", "fp", 10))
+            .await
+            .unwrap(),
         IdempotencyClaim::Claimed
     );
-    match store.claim_idempotency("k1", "x", "fp", 11).await.unwrap() {
-        IdempotencyClaim::Existing(row) => assert_eq!(row.status, None),
-        other => panic!("{other:?}"),
-    }
-    store
-        .complete_idempotency("k1", "x", 201, "application/json", b"{}")
+    match store
+        .claim_idempotency(&claim("x", "fp", 11))
         .await
-        .unwrap();
-    match store.claim_idempotency("k1", "x", "fp", 12).await.unwrap() {
+        .unwrap()
+    {
         IdempotencyClaim::Existing(row) => {
-            assert_eq!((row.status, row.body), (Some(201), Some(b"{}".to_vec())))
+            assert_eq!((row.status, row.lease_until), (None, Some(110)))
         }
         other => panic!("{other:?}"),
     }
-    store.release_idempotency("k1", "x").await.unwrap();
+    store
+        .complete_idempotency("k1", "x", None, 201, Some("/v1/subjects/bob"), b"{}")
+        .await
+        .unwrap();
+    match store
+        .claim_idempotency(&claim("x", "fp", 12))
+        .await
+        .unwrap()
+    {
+        IdempotencyClaim::Existing(row) => assert_eq!(
+            (row.status, row.body, row.location.as_deref()),
+            (Some(201), Some(b"{}".to_vec()), Some("/v1/subjects/bob"))
+        ),
+        other => panic!("{other:?}"),
+    }
     assert_eq!(
-        store.claim_idempotency("k1", "x", "fp", 13).await.unwrap(),
+        store
+            .claim_idempotency(&claim("y", "fp", 20))
+            .await
+            .unwrap(),
         IdempotencyClaim::Claimed
     );
-    assert_eq!(store.prune_idempotency(100).await.unwrap(), 1);
+    assert!(matches!(
+        store
+            .claim_idempotency(&claim("y", "fp", 50))
+            .await
+            .unwrap(),
+        IdempotencyClaim::Existing(_)
+    ));
+    assert_eq!(
+        store
+            .claim_idempotency(&claim("y", "fp", 500))
+            .await
+            .unwrap(),
+        IdempotencyClaim::Claimed,
+        "a lapsed claim is taken over"
+    );
+    store.release_idempotency("k1", "y").await.unwrap();
+    assert_eq!(
+        store
+            .claim_idempotency(&claim("y", "fp", 501))
+            .await
+            .unwrap(),
+        IdempotencyClaim::Claimed
+    );
+    assert_eq!(store.prune_idempotency(15).await.unwrap(), 1);
 
     // Erasure: everything of the subject, in one transaction.
     let erased = store.erase_subject("bob").await.unwrap();
     assert_eq!((erased.models, erased.jobs), (1, 1));
+    assert_eq!(
+        store
+            .claim_idempotency(&claim("y", "other", 502))
+            .await
+            .unwrap(),
+        IdempotencyClaim::Claimed,
+        "the subject's idempotency records went with it"
+    );
     assert!(matches!(
         store.erase_subject("bob").await,
         Err(StoreError::NotFound)

@@ -1,5 +1,5 @@
-//! File permissions of a SQLite store: the database and its WAL and shared-memory files are
-//! readable and writable by the service's user only.
+//! Files of a SQLite store: the database and its WAL and shared-memory files are readable and
+//! writable by the service's user only, and a lock file serialises migrations between processes.
 
 use std::path::Path;
 
@@ -42,4 +42,20 @@ pub(super) fn make_companions_private(path: &Path) {
     }
     #[cfg(not(unix))]
     let _ = path;
+}
+
+/// Takes the migration lock beside `path` (`<file>-migrate.lock`, 0600), waiting for another
+/// process that holds it; released when the returned file is dropped.
+pub(super) async fn lock_migrations(path: &Path) -> std::io::Result<std::fs::File> {
+    let mut name = path.as_os_str().to_os_string();
+    name.push("-migrate.lock");
+    let lock = std::path::PathBuf::from(name);
+    tokio::task::spawn_blocking(move || {
+        make_private(&lock)?;
+        let file = std::fs::OpenOptions::new().write(true).open(&lock)?;
+        file.lock()?;
+        Ok(file)
+    })
+    .await
+    .map_err(std::io::Error::other)?
 }

@@ -119,6 +119,8 @@ fn migrator() -> Migrator {
 pub struct Store {
     pool: AnyPool,
     backend: Backend,
+    /// The SQLite file, when there is one.
+    file: Option<std::path::PathBuf>,
 }
 
 impl Store {
@@ -188,7 +190,11 @@ impl Store {
         if let Some(path) = &file {
             files::make_companions_private(path);
         }
-        Ok(Store { pool, backend })
+        Ok(Store {
+            pool,
+            backend,
+            file,
+        })
     }
 
     /// After an erasure on SQLite: copies every page into the database file and truncates the
@@ -204,7 +210,18 @@ impl Store {
     }
 
     /// Applies every migration not yet applied.
+    /// Applies every migration not yet applied. Several processes may do it at once: on
+    /// PostgreSQL the migrator takes an advisory lock; on SQLite (which has none) a lock file
+    /// beside the database serialises them.
     pub async fn migrate(&self) -> Result<(), StoreError> {
+        let _lock = match &self.file {
+            Some(path) => Some(files::lock_migrations(path).await.map_err(|e| {
+                StoreError::Database(sqlx::Error::Configuration(
+                    format!("cannot lock migrations of {}: {e}", path.display()).into(),
+                ))
+            })?),
+            None => None,
+        };
         migrator().run(&self.pool).await?;
         Ok(())
     }

@@ -59,6 +59,17 @@ impl Replica {
         format!("{}{path}", self.base)
     }
 
+    /// SIGTERM, then waits for the process to exit; how long it took.
+    pub fn terminate(mut self) -> Duration {
+        let started = Instant::now();
+        Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .ok();
+        self.child.wait().ok();
+        started.elapsed()
+    }
+
     /// `kill -9`: no shutdown, no flush, nothing.
     pub fn kill(mut self) {
         self.child.kill().ok();
