@@ -38,6 +38,9 @@ async fn key_with(server: &Server, scopes: &[&str]) -> String {
     created["key"].as_str().expect("secret").to_string()
 }
 
+/// An edit of a bundle's payload.
+type Attack = Box<dyn Fn(&mut Value)>;
+
 /// Sets the value at a JSON pointer.
 fn set(value: &mut Value, pointer: &str, new: Value) {
     *value
@@ -54,7 +57,7 @@ async fn crafted_bundles_are_refused() {
 
     // The attacks of the report, each with a fresh checksum: refused without a signature, and
     // refused by the checks even when an admin lets unsigned bundles in.
-    let crafted: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let crafted: Vec<(&str, Attack)> = vec![
         (
             "huge durations",
             Box::new(|p: &mut Value| {
