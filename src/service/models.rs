@@ -155,7 +155,13 @@ impl Service {
                 })
             })
             .await?
-            .map_err(|e| ServiceError::Internal(format!("stored model unreadable: {e}")))?;
+            .map_err(|e| {
+                // A version stored by an older build that today's checks refuse.
+                ServiceError::NotReady(format!(
+                    "model version {} of this subject cannot be used: {e}",
+                    entry.version
+                ))
+            })?;
         self.models
             .insert(&entry.subject_id, entry.version, Arc::clone(&model));
         Ok(model)

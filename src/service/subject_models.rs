@@ -72,7 +72,9 @@ impl Service {
             .cpu
             .run(move || crate::model::SubjectModel::from_json(&json))
             .await?
-            .map_err(|e| ServiceError::Internal(e.to_string()))?;
+            .map_err(|e| {
+                ServiceError::NotReady(format!("model version {version} cannot be used: {e}"))
+            })?;
         model.subject = subject_id.to_string();
         self.store().activate_model(subject_id, version).await?;
         self.register(subject_id, version, row.pipeline.clone(), model);
