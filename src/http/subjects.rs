@@ -4,7 +4,7 @@ use super::AppState;
 use super::auth::{Auth, RequestId};
 use super::error::{ApiResult, Problem, problem_for};
 use super::idempotent::{self, Created};
-use super::upload::{UploadRejection, WalkForm, WalkUpload};
+use super::upload::{UploadRejection, WalkForm, WalkParts, WalkUpload};
 use crate::service::{CreateSubject, Fingerprint, Quality, SampleUpload, Scope, rfc3339};
 use crate::store::{SampleRow, SubjectRow};
 use axum::Json;
@@ -313,24 +313,9 @@ async fn upload_samples(
     WalkUpload(parts): WalkUpload,
 ) -> Result<Response, UploadRejection> {
     who.require(Scope::Enroll)?;
-    // The meaningful content: the path, each part's name and its bytes' hash (not the raw
-    // multipart body, whose boundary changes on every retry).
-    let mut fingerprint = Fingerprint::new("POST /v1/subjects/{subject_id}/samples")
-        .field("subject", subject_id.as_bytes())
-        .optional(
-            "asf",
-            parts
-                .asf
-                .as_ref()
-                .map(|b| Sha256::digest(b).to_vec())
-                .as_deref(),
-        );
-    for (name, bytes) in &parts.amcs {
-        fingerprint = fingerprint
-            .field("amc", name.as_bytes())
-            .field("bytes", &Sha256::digest(bytes));
-    }
     let key = idempotent::key_of(&headers);
+    let (fingerprint, parts) =
+        upload_fingerprint(&state, &subject_id, parts, key.is_some()).await?;
     let response = idempotent::run(
         &state,
         &who,
@@ -355,6 +340,36 @@ async fn upload_samples(
     )
     .await?;
     Ok(response)
+}
+
+/// The fingerprint of an upload: the path, each part's name and its bytes' SHA-256 (not the raw
+/// multipart body, whose boundary changes on every retry). Hashing runs on the CPU pool, and only
+/// when the request has an Idempotency-Key.
+async fn upload_fingerprint(
+    state: &AppState,
+    subject_id: &str,
+    parts: WalkParts,
+    needed: bool,
+) -> Result<(Fingerprint, WalkParts), super::error::ApiError> {
+    let fingerprint = Fingerprint::new("POST /v1/subjects/{subject_id}/samples")
+        .field("subject", subject_id.as_bytes());
+    if !needed {
+        return Ok((fingerprint, parts));
+    }
+    Ok(state
+        .service
+        .cpu_pool()
+        .run(move || {
+            let asf = parts.asf.as_ref().map(|b| Sha256::digest(b).to_vec());
+            let mut fingerprint = fingerprint.optional("asf", asf.as_deref());
+            for (name, bytes) in &parts.amcs {
+                fingerprint = fingerprint
+                    .field("amc", name.as_bytes())
+                    .field("bytes", &Sha256::digest(bytes));
+            }
+            (fingerprint, parts)
+        })
+        .await?)
 }
 
 /// The per-file results of an upload; an upload that stored nothing is the first file's error.
