@@ -10,6 +10,7 @@ use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
 use super::HmmError;
 use super::covariance::Covariance;
+use super::distance::sq_dist;
 
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -165,52 +166,6 @@ fn weighted_sq(x: &[f64], m: &[f64], w: &[f64]) -> f64 {
     ((c[0] + c[1]) + (c[2] + c[3])) + tail
 }
 
-/// Sum of `(x - m)^2` (same accumulator layout and reduction order as [`weighted_sq`]).
-#[inline(always)]
-fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
-    let mut lo = [0.0f64; 4];
-    let mut hi = [0.0f64; 4];
-    let n = x.len().min(m.len());
-    let (x, m) = (&x[..n], &m[..n]);
-    let xc = x.chunks_exact(8);
-    let mc = m.chunks_exact(8);
-    let (xr, mr) = (xc.remainder(), mc.remainder());
-    for (xs, ms) in xc.zip(mc) {
-        for l in 0..4 {
-            let r = xs[l] - ms[l];
-            lo[l] += r * r;
-        }
-        for l in 0..4 {
-            let r = xs[l + 4] - ms[l + 4];
-            hi[l] += r * r;
-        }
-    }
-    let mut tail = 0.0;
-    for (a, b) in xr.iter().zip(mr) {
-        let r = a - b;
-        tail += r * r;
-    }
-    let c = [lo[0] + hi[0], lo[1] + hi[1], lo[2] + hi[2], lo[3] + hi[3]];
-    ((c[0] + c[1]) + (c[2] + c[3])) + tail
-}
-
-/// Squared Euclidean distance (shared with K-means): the AVX-512 or AVX2 kernel when the CPU has
-/// it (bit-identical to the portable one).
-pub(crate) fn squared_distance(x: &[f64], m: &[f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked above).
-            return unsafe { avx512::sq_dist(x, m) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked above).
-            return unsafe { avx2::sq_dist(x, m) };
-        }
-    }
-    sq_dist(x, m)
-}
-
 #[inline(always)]
 fn diag_rows_generic(
     means: &DMatrix<f64>,
@@ -240,11 +195,13 @@ fn diag_rows_generic(
     }
 }
 
-/// AVX2 (no FMA) versions of [`weighted_sq`] and [`sq_dist`]: the same lane-wise operations in the
+/// AVX2 (no FMA) versions of [`weighted_sq`]: the same lane-wise operations in the
 /// same order, so the results are bit-identical to the portable code.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
+
+    use crate::hmm::distance::avx2::sq_dist;
 
     #[target_feature(enable = "avx2")]
     #[inline]
@@ -292,36 +249,6 @@ mod avx2 {
         reduce(lo, hi) + tail
     }
 
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
-        let n = x.len().min(m.len());
-        let body = n - n % 8;
-        let mut lo = _mm256_setzero_pd();
-        let mut hi = _mm256_setzero_pd();
-        let (xp, mp) = (x.as_ptr(), m.as_ptr());
-        let mut i = 0;
-        while i < body {
-            // SAFETY: i + 8 <= n <= len of each slice.
-            unsafe {
-                let r0 = _mm256_sub_pd(_mm256_loadu_pd(xp.add(i)), _mm256_loadu_pd(mp.add(i)));
-                let r1 = _mm256_sub_pd(
-                    _mm256_loadu_pd(xp.add(i + 4)),
-                    _mm256_loadu_pd(mp.add(i + 4)),
-                );
-                lo = _mm256_add_pd(lo, _mm256_mul_pd(r0, r0));
-                hi = _mm256_add_pd(hi, _mm256_mul_pd(r1, r1));
-            }
-            i += 8;
-        }
-        let mut tail = 0.0;
-        for k in body..n {
-            let r = x[k] - m[k];
-            tail += r * r;
-        }
-        reduce(lo, hi) + tail
-    }
-
     /// [`super::diag_rows_generic`] with the AVX2 kernels.
     #[target_feature(enable = "avx2")]
     pub(super) fn diag_rows(
@@ -360,6 +287,8 @@ mod avx2 {
 mod avx512 {
     use std::arch::x86_64::*;
 
+    use crate::hmm::distance::avx512::sq_dist;
+
     #[target_feature(enable = "avx512f")]
     #[inline]
     fn reduce(acc: __m512d) -> f64 {
@@ -396,30 +325,6 @@ mod avx512 {
         for k in body..n {
             let r = x[k] - m[k];
             tail += r * r * w[k];
-        }
-        reduce(acc) + tail
-    }
-
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    pub(super) fn sq_dist(x: &[f64], m: &[f64]) -> f64 {
-        let n = x.len().min(m.len());
-        let body = n - n % 8;
-        let mut acc = _mm512_setzero_pd();
-        let (xp, mp) = (x.as_ptr(), m.as_ptr());
-        let mut i = 0;
-        while i < body {
-            // SAFETY: i + 8 <= n <= len of each slice.
-            unsafe {
-                let r = _mm512_sub_pd(_mm512_loadu_pd(xp.add(i)), _mm512_loadu_pd(mp.add(i)));
-                acc = _mm512_add_pd(acc, _mm512_mul_pd(r, r));
-            }
-            i += 8;
-        }
-        let mut tail = 0.0;
-        for k in body..n {
-            let r = x[k] - m[k];
-            tail += r * r;
         }
         reduce(acc) + tail
     }

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::data::all_frames_as_columns;
 use super::estimate::Regularisation;
-use super::init::{Pooled, initialise};
+use super::init::{KmeansFrames, Pooled, initialise};
 use super::model::GaussianHmm;
 use super::mstep::{MStepSettings, log_prior, m_step};
 use super::report::{Decrease, Fallback, FitReport, Objective, RestartReport, StopReason};
@@ -33,6 +33,7 @@ struct Run {
 
 struct Checked {
     cols: Vec<DMatrix<f64>>,
+    pooled: Pooled,
     n_frames: usize,
     settings: MStepSettings,
 }
@@ -74,11 +75,13 @@ fn check(
             n_states: o.n_states,
         });
     }
-    let pooled_var = Pooled::new(&cols).global_var;
+    let pooled = Pooled::new(&cols).with_sample(o.n_states);
     let floors = if o.plain_ml {
         DVector::zeros(d)
     } else {
-        pooled_var.map(|v| o.variance_floor * v + o.variance_floor_abs)
+        pooled
+            .global_var
+            .map(|v| o.variance_floor * v + o.variance_floor_abs)
     };
     let settings = MStepSettings {
         reg: Regularisation {
@@ -92,6 +95,7 @@ fn check(
     };
     Ok(Checked {
         cols,
+        pooled,
         n_frames,
         settings,
     })
@@ -268,14 +272,14 @@ pub fn fit_with_progress(
 ) -> Result<(GaussianHmm, FitReport), HmmError> {
     let start = Instant::now();
     let c = check(sequences, options, None)?;
-    let pooled = Pooled::new(&c.cols);
+    let frames = KmeansFrames::new(&c.pooled);
     let restarts = options.restarts.max(1) as f64;
     let iterations = (options.max_iter + 1) as f64;
     let mut runs = Vec::with_capacity(options.restarts);
     for r in 0..options.restarts {
         let seed = restart_seed(options.seed, r);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let init = initialise(&pooled, options, &c.settings.reg, &mut rng)?;
+        let init = initialise(&c.pooled, &frames, options, &c.settings.reg, &mut rng)?;
         progress((r as f64 + 0.2) / restarts);
         let iterated =
             |i: usize| progress((r as f64 + 0.2 + 0.8 * i as f64 / iterations) / restarts);

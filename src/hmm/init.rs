@@ -5,9 +5,13 @@ use nalgebra::{DMatrix, DVector};
 use rand_chacha::ChaCha8Rng;
 
 use super::covariance::{Covariance, CovarianceKind};
-use super::emission::squared_distance;
+use super::distance::squared_distance;
 use super::estimate::{Moments, Regularisation, estimate};
-use super::kmeans::{Clustering, kmeans_plus_plus, lloyd, random_frames};
+use super::kmeans::{Clustering, Frames, kmeans_plus_plus, lloyd, random_frames};
+
+/// Frames per state in the sample the default initialiser seeds and clusters first (the best
+/// clustering is then refined on every frame): enough for k-means, a fraction of a long recording.
+const SAMPLE_FRAMES_PER_STATE: usize = 64;
 use super::model::GaussianHmm;
 use super::{FitOptions, HmmError, InitMethod, Topology};
 
@@ -16,6 +20,9 @@ pub(crate) struct Pooled {
     pub data: DMatrix<f64>,
     pub lengths: Vec<usize>,
     pub global_var: DVector<f64>,
+    /// Every `stride`-th frame when there are more than twice the frames the default
+    /// initialiser's sample needs (see [`Pooled::with_sample`]).
+    pub sample: Option<DMatrix<f64>>,
 }
 
 impl Pooled {
@@ -31,10 +38,10 @@ impl Pooled {
         }
         let mean: DVector<f64> = data.column_mean();
         let mut var = DVector::zeros(d);
-        for i in 0..n {
-            for k in 0..d {
-                let r = data[(k, i)] - mean[k];
-                var[k] += r * r;
+        for x in data.as_slice().chunks_exact(d.max(1)) {
+            for ((v, xk), mk) in var.iter_mut().zip(x).zip(mean.iter()) {
+                let r = xk - mk;
+                *v += r * r;
             }
         }
         let global_var = var / n.max(1) as f64;
@@ -42,7 +49,21 @@ impl Pooled {
             data,
             lengths,
             global_var,
+            sample: None,
         }
+    }
+
+    /// Keep an evenly strided sample of about `SAMPLE_FRAMES_PER_STATE * n_states` frames for the
+    /// default initialiser, when that is less than half of them.
+    pub(crate) fn with_sample(mut self, n_states: usize) -> Self {
+        let (d, n) = self.data.shape();
+        let stride = n / SAMPLE_FRAMES_PER_STATE.saturating_mul(n_states).max(1);
+        self.sample = (stride >= 2).then(|| {
+            let picked = self.data.as_slice().chunks_exact(d.max(1)).step_by(stride);
+            let values: Vec<f64> = picked.flatten().copied().collect();
+            DMatrix::from_vec(d, values.len() / d.max(1), values)
+        });
+        self
     }
 
     /// Consecutive-frame label pairs within each sequence.
@@ -69,16 +90,33 @@ impl Pooled {
     }
 }
 
+/// The frames k-means works on, prepared once per fit: all of them, and an evenly strided sample
+/// when there are many more than the states need.
+pub(crate) struct KmeansFrames<'a> {
+    all: Frames<'a>,
+    sample: Option<Frames<'a>>,
+}
+
+impl<'a> KmeansFrames<'a> {
+    pub(crate) fn new(pooled: &'a Pooled) -> Self {
+        KmeansFrames {
+            all: Frames::new(&pooled.data),
+            sample: pooled.sample.as_ref().map(Frames::new),
+        }
+    }
+}
+
 /// Build initial parameters with `options.init`.
 pub(crate) fn initialise(
     pooled: &Pooled,
+    frames: &KmeansFrames,
     options: &FitOptions,
     reg: &Regularisation,
     rng: &mut ChaCha8Rng,
 ) -> Result<GaussianHmm, HmmError> {
     match options.init {
-        InitMethod::Paper => paper(pooled, options, reg, rng),
-        InitMethod::Default => default(pooled, options, reg, rng),
+        InitMethod::Paper => paper(pooled, frames, options, reg, rng),
+        InitMethod::Default => default(pooled, frames, options, reg, rng),
     }
 }
 
@@ -103,6 +141,7 @@ fn spherical_as(kind: CovarianceKind, v: f64, d: usize) -> Covariance {
 /// allowed entries.
 fn paper(
     pooled: &Pooled,
+    frames: &KmeansFrames,
     o: &FitOptions,
     reg: &Regularisation,
     rng: &mut ChaCha8Rng,
@@ -110,7 +149,7 @@ fn paper(
     let k = o.n_states;
     let d = pooled.data.nrows();
     let c = lloyd(
-        &pooled.data,
+        &frames.all,
         random_frames(&pooled.data, k, rng),
         o.kmeans_max_iter,
         false,
@@ -148,17 +187,18 @@ fn paper(
 /// and fall-backs, start and transition counts with one pseudo-count per allowed entry.
 fn default(
     pooled: &Pooled,
+    frames: &KmeansFrames,
     o: &FitOptions,
     reg: &Regularisation,
     rng: &mut ChaCha8Rng,
 ) -> Result<GaussianHmm, HmmError> {
     let k = o.n_states;
-    let d = pooled.data.nrows();
+    let seeded = frames.sample.as_ref().unwrap_or(&frames.all);
     let mut best: Option<Clustering> = None;
     for _ in 0..o.kmeans_restarts {
         let c = lloyd(
-            &pooled.data,
-            kmeans_plus_plus(&pooled.data, k, rng),
+            seeded,
+            kmeans_plus_plus(seeded, k, rng),
             o.kmeans_max_iter,
             true,
         );
@@ -170,6 +210,9 @@ fn default(
         frames: 0,
         n_states: k,
     })?;
+    if frames.sample.is_some() {
+        c = lloyd(&frames.all, c.centres, o.kmeans_max_iter, true);
+    }
     if o.topology != Topology::Ergodic {
         let counts = pooled.pair_counts(&c.labels, k);
         let perm = order_clusters(&counts, &pooled.first_labels(&c.labels), o.topology);
@@ -183,49 +226,7 @@ fn default(
             c.centres.set_column(new, &old.column(o_idx));
         }
     }
-    let mut means = Vec::with_capacity(k);
-    let mut covs = Vec::with_capacity(k);
-    for j in 0..k {
-        let members: Vec<usize> = (0..c.labels.len()).filter(|&i| c.labels[i] == j).collect();
-        let n = members.len();
-        if n == 0 {
-            means.push(c.centres.column(j).into_owned());
-            let m = Moments {
-                n: 0.0,
-                var: pooled.global_var.clone(),
-                cov: None,
-            };
-            covs.push(estimate(o.covariance, &m, reg).0);
-            continue;
-        }
-        let mut mean = DVector::zeros(d);
-        for &i in &members {
-            mean += pooled.data.column(i);
-        }
-        mean /= n as f64;
-        let mut resid = DMatrix::zeros(d, n);
-        for (col, &i) in members.iter().enumerate() {
-            resid.set_column(col, &(pooled.data.column(i) - &mean));
-        }
-        let var = DVector::from_fn(d, |r, _| resid.row(r).norm_squared() / n as f64);
-        let cov = o
-            .covariance
-            .needs_full_scatter()
-            .then(|| &resid * resid.transpose() / n as f64);
-        covs.push(
-            estimate(
-                o.covariance,
-                &Moments {
-                    n: n as f64,
-                    var,
-                    cov,
-                },
-                reg,
-            )
-            .0,
-        );
-        means.push(mean);
-    }
+    let (means, covs) = cluster_gaussians(pooled, &c, o.covariance, reg);
     let mut counts = pooled.pair_counts(&c.labels, k);
     let mut start = DMatrix::<f64>::zeros(1, k);
     for l in pooled.first_labels(&c.labels) {
@@ -254,6 +255,77 @@ fn default(
         }
     });
     GaussianHmm::from_parts(startprob, transmat, o.topology, means, covs)
+}
+
+/// Mean and covariance of every cluster: sums and squared deviations in frame order (one pass
+/// each over the frames), the full scatter as one product per cluster when the kind needs it. An
+/// empty cluster keeps its centre and gets the global variance.
+fn cluster_gaussians(
+    pooled: &Pooled,
+    c: &Clustering,
+    kind: CovarianceKind,
+    reg: &Regularisation,
+) -> (Vec<DVector<f64>>, Vec<Covariance>) {
+    let k = c.centres.ncols();
+    let d = pooled.data.nrows();
+    let frames = pooled.data.as_slice().chunks_exact(d.max(1));
+    let mut counts = vec![0usize; k];
+    let mut sums = vec![0.0f64; d * k];
+    for (x, &l) in frames.clone().zip(&c.labels) {
+        counts[l] += 1;
+        for (s, v) in sums[l * d..(l + 1) * d].iter_mut().zip(x) {
+            *s += v;
+        }
+    }
+    for (j, &n) in counts.iter().enumerate() {
+        let mean = &mut sums[j * d..(j + 1) * d];
+        if n == 0 {
+            mean.copy_from_slice(c.centres.column(j).as_slice());
+        } else {
+            mean.iter_mut().for_each(|m| *m /= n as f64);
+        }
+    }
+    let means = sums;
+    let mut squares = vec![0.0f64; d * k];
+    for (x, &l) in frames.clone().zip(&c.labels) {
+        let mu = &means[l * d..(l + 1) * d];
+        for ((q, v), m) in squares[l * d..(l + 1) * d].iter_mut().zip(x).zip(mu) {
+            let r = v - m;
+            *q += r * r;
+        }
+    }
+    let mut covs = Vec::with_capacity(k);
+    for (j, &n) in counts.iter().enumerate() {
+        let mu = &means[j * d..(j + 1) * d];
+        let moments = if n == 0 {
+            Moments {
+                n: 0.0,
+                var: pooled.global_var.clone(),
+                cov: None,
+            }
+        } else {
+            let cov = kind.needs_full_scatter().then(|| {
+                let mut resid = DMatrix::zeros(d, n);
+                let members = frames.clone().zip(&c.labels).filter(|&(_, &l)| l == j);
+                for (col, (x, _)) in resid.as_mut_slice().chunks_exact_mut(d).zip(members) {
+                    for ((r, v), m) in col.iter_mut().zip(x).zip(mu) {
+                        *r = v - m;
+                    }
+                }
+                &resid * resid.transpose() / n as f64
+            });
+            Moments {
+                n: n as f64,
+                var: DVector::from_fn(d, |r, _| squares[j * d + r] / n as f64),
+                cov,
+            }
+        };
+        covs.push(estimate(kind, &moments, reg).0);
+    }
+    let means = (0..k)
+        .map(|j| DVector::from_column_slice(&means[j * d..(j + 1) * d]))
+        .collect();
+    (means, covs)
 }
 
 /// Order clusters so the chain edges i -> i+1 (and last -> first for cyclic) carry the most observed

@@ -10,6 +10,7 @@
 mod conditional;
 mod covariance;
 mod data;
+mod distance;
 mod emission;
 mod error;
 mod estimate;
