@@ -1,14 +1,22 @@
 //! Side-by-side benchmark: gaitkeeper's HMM engine against hmmlearn 0.3.3 on identical data, in one
-//! run. `cargo bench --bench hmm_vs_hmmlearn` generates the data (3 sequences x 600 frames x 56 dims
-//! from a 4-state cyclic model), writes it to a temp file, runs `python3 scripts/hmmlearn_bench.py
-//! FILE` single-threaded, times ours (median of 5) and prints both times and the ratio.
+//! run. `cargo bench --bench hmm_vs_hmmlearn` loads the normalised joint angles of the first three
+//! walks of subject 07 (what `gaitkeeper train` fits) and generates a synthetic set (3 sequences x
+//! 600 frames x 56 dims from a 4-state cyclic model), writes them to a temp file, runs
+//! `scripts/hmmlearn_bench.py FILE` single-threaded with hmmlearn 0.3.3 (installed with pip into a
+//! virtual environment under the target directory if no `HMMLEARN_PYTHON` is given), times ours
+//! (median of 5, or 11 for the whole fits) and prints both times and the ratio.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use gaitkeeper::features::{FeatureLayout, Normalisation, extract_features};
 use gaitkeeper::hmm::{
-    Covariance, CovarianceKind, FitOptions, GaussianHmm, Topology, fit, kernels, score_many,
+    Covariance, CovarianceKind, FitOptions, FitReport, GaussianHmm, Topology, fit, kernels,
+    score_many,
 };
+use gaitkeeper::mocap::{ReadOptions, read_amc_file, read_asf_file};
+use gaitkeeper::model::TrainConfig;
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -21,6 +29,72 @@ const REPEATS: usize = 5;
 const FIXED_ITERATIONS: usize = 20;
 const MANY_DIAG: usize = 1000;
 const MANY_FULL: usize = 100;
+const FIT_REPEATS: usize = 11;
+const HMMLEARN: &str = "hmmlearn==0.3.3";
+
+/// The normalised joint angles of 07_01..07_03, exactly as `gaitkeeper train` hands them to the fit.
+fn real_walks() -> Vec<DMatrix<f64>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/cmu/subjects/07");
+    let skeleton = read_asf_file(&dir.join("07.asf"), &ReadOptions::default()).unwrap();
+    let layout = FeatureLayout::joint_angles(&skeleton);
+    let raw: Vec<DMatrix<f64>> = ["01", "02", "03"]
+        .iter()
+        .map(|t| {
+            let path = dir.join(format!("07_{t}.amc.gz"));
+            let motion = read_amc_file(&path, &skeleton, &ReadOptions::default()).unwrap();
+            extract_features(&motion, &layout).unwrap()
+        })
+        .collect();
+    let config = TrainConfig::default();
+    let refs: Vec<&DMatrix<f64>> = raw.iter().collect();
+    let normalisation = Normalisation::fit(&refs, config.scaling, config.min_scale_deg).unwrap();
+    raw.iter()
+        .map(|x| normalisation.apply(x).unwrap())
+        .collect()
+}
+
+/// A Python with hmmlearn 0.3.3: `HMMLEARN_PYTHON`, else a virtual environment under the target
+/// directory, created and filled by pip on first use. `None` if that fails (ours is timed alone).
+fn hmmlearn_python() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("HMMLEARN_PYTHON") {
+        return Some(PathBuf::from(p));
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
+    let venv = target.join("hmmlearn-venv");
+    let python = venv.join("bin/python");
+    let has_it = |py: &Path| {
+        Command::new(py)
+            .args([
+                "-c",
+                "import hmmlearn, sys; sys.exit(hmmlearn.__version__ != '0.3.3')",
+            ])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if has_it(&python) {
+        return Some(python);
+    }
+    eprintln!("installing {HMMLEARN} into {} ...", venv.display());
+    let ok = Command::new("python3")
+        .arg("-m")
+        .arg("venv")
+        .arg(&venv)
+        .status()
+        .is_ok_and(|s| s.success())
+        && Command::new(&python)
+            .args(["-m", "pip", "install", "--quiet", HMMLEARN])
+            .status()
+            .is_ok_and(|s| s.success());
+    (ok && has_it(&python)).then_some(python)
+}
+
+fn rows_of(x: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..x.nrows())
+        .map(|i| x.row(i).iter().copied().collect())
+        .collect()
+}
 
 fn model(kind: CovarianceKind, topology: Topology, shift: f64, scale: f64) -> GaussianHmm {
     let means = (0..S)
@@ -108,13 +182,13 @@ fn time(mut f: impl FnMut()) -> f64 {
 fn row(what: &str, ours: f64, theirs: Option<f64>) {
     match theirs {
         Some(h) => println!(
-            "| {what:<44} | {:>12.4} ms | {:>12.4} ms | {:>9.1}x |",
+            "| {what:<58} | {:>12.4} ms | {:>12.4} ms | {:>9.1}x |",
             h * 1e3,
             ours * 1e3,
             h / ours
         ),
         None => println!(
-            "| {what:<44} | {:>15} | {:>12.4} ms | {:>10} |",
+            "| {what:<58} | {:>15} | {:>12.4} ms | {:>10} |",
             "n/a",
             ours * 1e3,
             "n/a"
@@ -154,10 +228,13 @@ fn main() {
 
     let file =
         std::env::temp_dir().join(format!("gaitkeeper_hmm_bench_{}.json", std::process::id()));
+    let real = real_walks();
+    let fit_sets = [("real", &real), ("synthetic", &data)];
     let payload = json!({
+        "fit_sets": fit_sets.iter().map(|(name, set)| (name.to_string(), json!(set.iter().map(rows_of).collect::<Vec<_>>()))).collect::<serde_json::Map<_, _>>(),
         "repeats": REPEATS,
         "fixed_iterations": FIXED_ITERATIONS,
-        "sequences": data.iter().map(|x| (0..x.nrows()).map(|i| x.row(i).iter().copied().collect::<Vec<_>>()).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "sequences": data.iter().map(rows_of).collect::<Vec<_>>(),
         "start_diag": params(&start_diag), "start_full": params(&start_full),
         "planted_diag": params(&truth_diag), "planted_full": params(&truth_full),
         "many_diag": many_diag.iter().map(params).collect::<Vec<_>>(),
@@ -166,24 +243,26 @@ fn main() {
     std::fs::write(&file, serde_json::to_vec(&payload).unwrap()).unwrap();
     eprintln!("running hmmlearn on {} ...", file.display());
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/hmmlearn_bench.py");
-    let theirs: Option<Value> = Command::new("python3")
-        .arg(script)
-        .arg(&file)
-        .env("OMP_NUM_THREADS", "1")
-        .env("OPENBLAS_NUM_THREADS", "1")
-        .env("MKL_NUM_THREADS", "1")
-        .output()
-        .ok()
-        .and_then(|o| {
-            if !o.status.success() {
-                eprintln!(
-                    "hmmlearn bench failed: {}",
-                    String::from_utf8_lossy(&o.stderr)
-                );
-                return None;
-            }
-            serde_json::from_slice(&o.stdout).ok()
-        });
+    let theirs: Option<Value> = hmmlearn_python().and_then(|python| {
+        Command::new(python)
+            .arg(script)
+            .arg(&file)
+            .env("OMP_NUM_THREADS", "1")
+            .env("OPENBLAS_NUM_THREADS", "1")
+            .env("MKL_NUM_THREADS", "1")
+            .output()
+            .ok()
+            .and_then(|o| {
+                if !o.status.success() {
+                    eprintln!(
+                        "hmmlearn bench failed: {}",
+                        String::from_utf8_lossy(&o.stderr)
+                    );
+                    return None;
+                }
+                serde_json::from_slice(&o.stdout).ok()
+            })
+    });
     let _ = std::fs::remove_file(&file);
     if theirs.is_none() {
         eprintln!("hmmlearn side missing (no python3/hmmlearn?): timing ours only");
@@ -195,23 +274,92 @@ fn main() {
         .build()
         .unwrap();
     let cores = rayon::current_num_threads();
+    let version = theirs
+        .as_ref()
+        .and_then(|v| v["hmmlearn_version"].as_str())
+        .unwrap_or("(missing)")
+        .to_string();
+    let header = || {
+        println!(
+            "| {:<58} | {:>15} | {:>15} | {:>10} |",
+            "what", "hmmlearn", "gaitkeeper", "ratio"
+        );
+        println!("|{:-<60}|{:-<17}|{:-<17}|{:-<12}|", "", "", "", "");
+    };
     println!(
-        "\nHMM engine vs hmmlearn {} (one thread), {} x {T} frames x {D} dims, {S} states; median of {REPEATS}",
-        theirs
-            .as_ref()
-            .and_then(|v| v["hmmlearn_version"].as_str())
-            .unwrap_or("(missing)"),
+        "\nWhole fits, hmmlearn {version} (one thread) vs ours, 4 states, median of {REPEATS} / {FIT_REPEATS}: \
+         real = 07_01..03 normalised ({} frames x {D}), synthetic = {} x {T} x {D}",
+        real.iter().map(|x| x.nrows()).sum::<usize>(),
         data.len()
     );
+    header();
+    for (name, set) in fit_sets {
+        for (kind, label) in [
+            (CovarianceKind::Diagonal, "diag"),
+            (CovarianceKind::Full, "full"),
+        ] {
+            let defaults = TrainConfig {
+                covariance: kind,
+                ..TrainConfig::default()
+            }
+            .fit_options();
+            let fixed = defaults
+                .clone()
+                .restarts(1)
+                .max_iter(FIXED_ITERATIONS)
+                .tol(f64::MIN_POSITIVE);
+            let theirs_iters = |what: &str| {
+                theirs
+                    .as_ref()
+                    .and_then(|v| v[format!("{what}_fit_{name}_{label}_iterations")].as_u64())
+                    .unwrap_or(0)
+            };
+            let timed = |o: &FitOptions, threads: bool| -> (f64, FitReport) {
+                let mut last = None;
+                let t = median(FIT_REPEATS, || {
+                    let run = || {
+                        let t0 = Instant::now();
+                        let report = fit(set, o).unwrap().1;
+                        (t0.elapsed().as_secs_f64(), report)
+                    };
+                    let (t, report) = if threads { one.install(run) } else { run() };
+                    last = Some(report);
+                    t
+                });
+                (t, last.unwrap())
+            };
+            for (threads, tag) in [(true, "1 thread"), (false, "default threads")] {
+                let (t, r) = timed(&defaults, threads);
+                let ours_iters: usize = r.restarts.iter().map(|x| x.iterations).sum();
+                row(
+                    &format!(
+                        "default fit, {name} {label}, {tag} (ours {}x{}, {ours_iters} it; {})",
+                        r.restarts.len(),
+                        defaults.kmeans_restarts,
+                        theirs_iters("default")
+                    ),
+                    t,
+                    h(&format!("default_fit_{name}_{label}_s")),
+                );
+            }
+            let (t, r) = timed(&fixed, true);
+            row(
+                &format!(
+                    "1 restart + {FIXED_ITERATIONS} EM steps, {name} {label}, 1 thread (ours {} it; {})",
+                    r.iterations,
+                    theirs_iters("fixed")
+                ),
+                t,
+                h(&format!("fixed_fit_{name}_{label}_s")),
+            );
+        }
+    }
     println!(
-        "| {:<44} | {:>15} | {:>15} | {:>10} |",
-        "what", "hmmlearn", "gaitkeeper", "ratio"
+        "\nKernels, hmmlearn {version} (one thread) vs ours, {} x {T} frames x {D} dims, {S} states; median of {REPEATS}",
+        data.len()
     );
-    println!("|{:-<46}|{:-<17}|{:-<17}|{:-<12}|", "", "", "", "");
-    for (kind, start, name) in [
-        (CovarianceKind::Diagonal, &start_diag, "diag"),
-        (CovarianceKind::Full, &start_full, "full"),
-    ] {
+    header();
+    for (start, name) in [(&start_diag, "diag"), (&start_full, "full")] {
         // Exactly FIXED_ITERATIONS E+M steps, like hmmlearn's `n_iter=20, tol=-inf`. (`fit_from`
         // with a tiny tolerance stops after 2 iterations on this data: EM reaches its fixed point,
         // so its elapsed time / iterations mostly measured the set-up and the final E-step.)
@@ -232,20 +380,6 @@ fn main() {
                 h(&format!("em_iteration_{name}_s")),
             );
         }
-        let mut iters = 0;
-        let opts = FitOptions::new(S).covariance(kind).max_iter(100).tol(1e-7);
-        let t = median(REPEATS, || {
-            time(|| iters = fit(&data, &opts).unwrap().1.iterations)
-        });
-        let theirs_iters = theirs
-            .as_ref()
-            .and_then(|v| v[format!("fit_{name}_iterations")].as_u64())
-            .unwrap_or(0);
-        row(
-            &format!("whole fit, {name} (ours {iters} it, hmmlearn {theirs_iters} it)"),
-            t,
-            h(&format!("fit_{name}_s")),
-        );
     }
     for (name, m) in [("diag", &truth_diag), ("full", &truth_full)] {
         let x = &data[0];

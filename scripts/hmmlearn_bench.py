@@ -2,8 +2,8 @@
 """hmmlearn side of gaitkeeper's side-by-side HMM benchmark (run by `cargo bench --bench hmm_vs_hmmlearn`).
 
 Reads the JSON data file written by the Rust bench (sequences, a start model, planted models, 1000
-diagonal and full models), times hmmlearn 0.3.3 single-threaded on the same work, and prints one JSON
-object of median times in seconds on stdout.
+diagonal and full models, and the data sets of the whole-fit rows), times hmmlearn 0.3.3
+single-threaded on the same work, and prints one JSON object of median times in seconds on stdout.
 """
 import json
 import os
@@ -48,16 +48,30 @@ def main():
     lengths = [len(s) for s in seqs]
     fixed_iters = int(data["fixed_iterations"])
     out = {"hmmlearn_version": hmmlearn.__version__}
-    for kind in ("diag", "full"):
-        # Full fit as a user would run it: hmmlearn's own init, n_iter 100, tol 1e-4.
-        def full_fit():
-            m = hmm.GaussianHMM(n_components=4, covariance_type=kind, n_iter=100, tol=1e-4, random_state=0)
-            m.fit(X, lengths)
-            return m.monitor_.iter
+    for name, fit_set in data["fit_sets"].items():
+        fx = np.concatenate([np.array(s) for s in fit_set])
+        flengths = [len(s) for s in fit_set]
+        for kind in ("diag", "full"):
+            # The whole fit with hmmlearn's defaults (its k-means init, n_iter 10, tol 1e-2) ...
+            def default_fit():
+                m = hmm.GaussianHMM(n_components=4, covariance_type=kind)
+                m.fit(fx, flengths)
+                return m.monitor_.iter
 
-        t, iters = median_time(full_fit, repeats)
-        out[f"fit_{kind}_s"] = t
-        out[f"fit_{kind}_iterations"] = int(iters)
+            t, iters = median_time(default_fit, repeats)
+            out[f"default_fit_{name}_{kind}_s"] = t
+            out[f"default_fit_{name}_{kind}_iterations"] = int(iters)
+
+            # ... and a fixed amount of work: its k-means init, then exactly `fixed_iters` EM steps.
+            def fixed_fit():
+                m = hmm.GaussianHMM(n_components=4, covariance_type=kind, n_iter=fixed_iters, tol=-np.inf)
+                m.fit(fx, flengths)
+                return m.monitor_.iter
+
+            t, iters = median_time(fixed_fit, repeats)
+            out[f"fixed_fit_{name}_{kind}_s"] = t
+            out[f"fixed_fit_{name}_{kind}_iterations"] = int(iters)
+    for kind in ("diag", "full"):
 
         # Per EM iteration from identical start parameters, a fixed number of iterations.
         def fixed_fit():

@@ -1,5 +1,6 @@
 //! The one EM loop: initialise, iterate E and M steps, keep the best parameters, restart.
 
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
@@ -20,6 +21,7 @@ const MAX_DECREASES: usize = 3;
 /// A decrease smaller than this (relative to the objective) is rounding, not a decrease.
 const DECREASE_TOL: f64 = 1e-9;
 
+#[derive(Clone)]
 struct Run {
     model: GaussianHmm,
     best: f64,
@@ -263,8 +265,14 @@ pub fn fit(
     fit_with_progress(sequences, options, &|_| {})
 }
 
-/// [`fit`], reporting the fraction done (0 to 1, rising) after each initialisation and each EM
-/// iteration of each restart.
+/// [`fit`], reporting the fraction done (0 to 1, rising) after each initialisation, each EM
+/// iteration of the first restart and each finished restart.
+///
+/// Restarts share their work where it is the same: the data are checked, pooled and prepared for
+/// k-means once; a restart whose initial parameters equal an earlier one's (k-means often lands on
+/// the same clustering) reuses that run, which EM would repeat bit for bit. With
+/// `options.parallel` the distinct runs go to the rayon pool while the calling thread runs the
+/// first; each run is deterministic, so the result does not depend on the scheduling.
 pub fn fit_with_progress(
     sequences: &[DMatrix<f64>],
     options: &FitOptions,
@@ -274,19 +282,68 @@ pub fn fit_with_progress(
     let c = check(sequences, options, None)?;
     let frames = KmeansFrames::new(&c.pooled);
     let restarts = options.restarts.max(1) as f64;
-    let iterations = (options.max_iter + 1) as f64;
-    let mut runs = Vec::with_capacity(options.restarts);
+    let mut inits: Vec<(u64, GaussianHmm)> = Vec::with_capacity(options.restarts);
     for r in 0..options.restarts {
         let seed = restart_seed(options.seed, r);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let init = initialise(&c.pooled, &frames, options, &c.settings.reg, &mut rng)?;
+        inits.push((
+            seed,
+            initialise(&c.pooled, &frames, options, &c.settings.reg, &mut rng)?,
+        ));
         progress((r as f64 + 0.2) / restarts);
-        let iterated =
-            |i: usize| progress((r as f64 + 0.2 + 0.8 * i as f64 / iterations) / restarts);
-        runs.push((seed, run_em(init, &c, options, r, &iterated)?));
+    }
+    // `owner[r]`: the first restart with the same initial parameters as restart `r`.
+    let owner: Vec<usize> = (0..inits.len())
+        .map(|r| {
+            (0..r)
+                .find(|&q| same_parameters(&inits[q].1, &inits[r].1))
+                .unwrap_or(r)
+        })
+        .collect();
+    let distinct: Vec<usize> = (0..inits.len()).filter(|&r| owner[r] == r).collect();
+    let iterations = (options.max_iter + 1) as f64;
+    let first = distinct[0];
+    let iterated = |i: usize| progress((0.2 + 0.8 * i as f64 / iterations) / restarts);
+    let slots: Vec<OnceLock<Result<Run, HmmError>>> =
+        (0..inits.len()).map(|_| OnceLock::new()).collect();
+    let run = |r: usize, iterated: &dyn Fn(usize)| {
+        let _ = slots[r].set(run_em(inits[r].1.clone(), &c, options, r, iterated));
+    };
+    if options.parallel && distinct.len() > 1 {
+        rayon::in_place_scope(|scope| {
+            for &r in &distinct[1..] {
+                scope.spawn(move |_| run(r, &|_| {}));
+            }
+            run(first, &iterated);
+        });
+    } else {
+        run(first, &iterated);
+        for &r in &distinct[1..] {
+            run(r, &|_| {});
+        }
+    }
+    let mut runs: Vec<(u64, Run)> = Vec::with_capacity(inits.len());
+    for (r, slot) in slots.into_iter().enumerate() {
+        let run = match slot.into_inner() {
+            Some(result) => result?,
+            None => {
+                let mut twin = runs[owner[r]].1.clone();
+                twin.fallbacks.iter_mut().for_each(|f| f.restart = r);
+                twin
+            }
+        };
+        runs.push((inits[r].0, run));
         progress((r + 1) as f64 / restarts);
     }
     Ok(assemble(runs, &c, options, start))
+}
+
+/// Whether two models have exactly the same parameters (so EM from either gives the same bits).
+fn same_parameters(a: &GaussianHmm, b: &GaussianHmm) -> bool {
+    a.startprob == b.startprob
+        && a.transmat == b.transmat
+        && a.means == b.means
+        && a.covariances == b.covariances
 }
 
 /// Run EM from given parameters (no initialiser, one run; `n_states`, `covariance` and `topology`
