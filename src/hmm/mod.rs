@@ -10,6 +10,7 @@
 mod conditional;
 mod covariance;
 mod data;
+mod diag_moments;
 mod distance;
 mod emission;
 mod error;
