@@ -343,3 +343,25 @@ fn serde_round_trip_and_corruption() {
         assert!(r.is_err(), "accepted: {corrupt}");
     }
 }
+
+#[test]
+fn restarts_from_the_same_start_report_the_same_run() {
+    // Well-separated states: every k-means restart lands on the same clustering, so the restarts
+    // start from the same parameters and share one EM run.
+    let truth = planted(CovarianceKind::Diagonal, Topology::Cyclic, 3, 4);
+    let data = samples(&truth, 3, 200, 21);
+    let o = FitOptions::new(3).topology(Topology::Cyclic).restarts(3);
+    let (m, r) = fit(&data, &o).unwrap();
+    assert_eq!(r.restarts.len(), 3);
+    for rr in &r.restarts[1..] {
+        assert_eq!(rr.final_objective, r.restarts[0].final_objective);
+        assert_eq!(rr.iterations, r.restarts[0].iterations);
+        assert_ne!(rr.seed, r.restarts[0].seed);
+    }
+    assert_eq!(r.chosen_restart, 0);
+    let (one, _) = fit(&data, &o.clone().restarts(1)).unwrap();
+    assert_eq!(
+        serde_json::to_string(&m).unwrap(),
+        serde_json::to_string(&one).unwrap()
+    );
+}
