@@ -18,6 +18,8 @@ use super::{CovarianceKind, FitOptions, HmmError};
 
 /// Consecutive decreases after which EM gives up.
 const MAX_DECREASES: usize = 3;
+/// Share of the progress reported for the initialisations (they run first, for every restart).
+const INIT_SHARE: f64 = 0.1;
 /// A decrease smaller than this (relative to the objective) is rounding, not a decrease.
 const DECREASE_TOL: f64 = 1e-9;
 
@@ -290,7 +292,7 @@ pub fn fit_with_progress(
             seed,
             initialise(&c.pooled, &frames, options, &c.settings.reg, &mut rng)?,
         ));
-        progress((r as f64 + 0.2) / restarts);
+        progress(INIT_SHARE * (r + 1) as f64 / restarts);
     }
     // `owner[r]`: the first restart with the same initial parameters as restart `r`.
     let owner: Vec<usize> = (0..inits.len())
@@ -303,7 +305,8 @@ pub fn fit_with_progress(
     let distinct: Vec<usize> = (0..inits.len()).filter(|&r| owner[r] == r).collect();
     let iterations = (options.max_iter + 1) as f64;
     let first = distinct[0];
-    let iterated = |i: usize| progress((0.2 + 0.8 * i as f64 / iterations) / restarts);
+    let em_share = (1.0 - INIT_SHARE) / restarts;
+    let iterated = |i: usize| progress(INIT_SHARE + em_share * i as f64 / iterations);
     let slots: Vec<OnceLock<Result<Run, HmmError>>> =
         (0..inits.len()).map(|_| OnceLock::new()).collect();
     let run = |r: usize, iterated: &dyn Fn(usize)| {
@@ -333,7 +336,11 @@ pub fn fit_with_progress(
             }
         };
         runs.push((inits[r].0, run));
-        progress((r + 1) as f64 / restarts);
+        progress(if r + 1 == inits.len() {
+            1.0
+        } else {
+            INIT_SHARE + em_share * (r + 1) as f64
+        });
     }
     Ok(assemble(runs, &c, options, start))
 }
