@@ -44,7 +44,7 @@ fn paper_split_open_set_decisions() {
                 result
                     .candidates
                     .windows(2)
-                    .all(|w| { w[0].log_likelihood_per_frame >= w[1].log_likelihood_per_frame })
+                    .all(|w| w[0].score >= w[1].score)
             );
             let claim = &models.iter().find(|m| m.subject == subject).unwrap();
             assert!(
