@@ -10,6 +10,8 @@
 mod conditional;
 mod covariance;
 mod data;
+mod diag_moments;
+mod distance;
 mod emission;
 mod error;
 mod estimate;
