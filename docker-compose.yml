@@ -3,7 +3,10 @@
 # Replica A answers on localhost:8081, replica B on localhost:8082; put any HTTP load balancer in
 # front of both. Changes made through one replica reach the other within a second (PostgreSQL
 # LISTEN/NOTIFY); a training job runs on exactly one replica and moves to the other if its
-# replica dies (lease GAITKEEPER_JOB_LEASE_S).
+# replica dies (lease GAITKEEPER_JOB_LEASE_S) or is stopped (handed back at once). Both start
+# together safely: migrations, the bootstrap admin key (64 hex digits) and the bundle signing key
+# (made once, stored in the database) are race-free. Settings that must agree across replicas
+# are listed in the README (Scale-out, operators' notes).
 services:
   postgres:
     image: postgres:15

@@ -12,6 +12,7 @@ use super::durations::DurationModel;
 use super::error::GenerationError;
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
+use super::style_bounds::MAX_CYCLE_DEVIATIONS;
 use super::root::{heading, tilt};
 use crate::features::{FeatureLayout, Normalisation};
 use crate::hmm::GaussianHmm;
@@ -341,7 +342,8 @@ fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<Fourier
         let phases = &aligned.phases[start..end];
         let covered = phases.iter().copied().fold(f64::INFINITY, f64::min) < 0.05
             && phases.iter().copied().fold(0.0, f64::max) > 0.95;
-        if covered && end - start >= 40 {
+        // Generation mixes every deviation into every frame: keep their number bounded.
+        if covered && end - start >= 40 && out.len() < MAX_CYCLE_DEVIATIONS {
             let residual: Vec<Vec<f64>> = phases
                 .iter()
                 .zip(&aligned.rows[start..end])

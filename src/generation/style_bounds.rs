@@ -12,8 +12,9 @@ pub const MAX_STATE_SECONDS: f64 = 10.0;
 pub const MAX_STATE_FRAMES: usize = 10_000;
 /// Frame rates a style may have, Hz.
 pub const FRAME_RATE_RANGE_HZ: (f64, f64) = (1.0, 1000.0);
-/// Most training-cycle deviations a style keeps.
-pub const MAX_CYCLE_DEVIATIONS: usize = 1000;
+/// Most training-cycle deviations a style keeps (generation mixes all of them into every frame,
+/// so this bounds its cost per frame; seven CMU walks give about 20).
+pub const MAX_CYCLE_DEVIATIONS: usize = 256;
 /// Largest joint angle (or Fourier coefficient of one) in degrees.
 const MAX_ABS_ANGLE_DEG: f64 = 1e4;
 /// Largest root height, travel or turn coefficient (m or rad per cycle).
