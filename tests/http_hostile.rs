@@ -55,7 +55,7 @@ async fn crafted_bundles_are_refused() {
     let enroll = key_with(&server, &["enroll"]).await;
     let model = bundles::model_07();
 
-    // The attacks of the report, each with a fresh checksum: refused without a signature, and
+    // Crafted bundles, each with a fresh checksum: refused without a signature, and
     // refused by the checks even when an admin lets unsigned bundles in.
     let crafted: Vec<(&str, Attack)> = vec![
         (
