@@ -7,7 +7,7 @@ use gaitkeeper::mocap::{ReadOptions, parse_amc, read_amc_file, write_amc};
 #[test]
 fn every_trial_parses_with_the_indexed_frames() {
     let trials = common::trials();
-    assert_eq!(trials.len(), 33);
+    assert_eq!(trials.len(), 36);
     for trial in &trials {
         let skeleton = common::skeleton(&trial.subject);
         assert_eq!(skeleton.bones.len(), 30, "{}", trial.name());
