@@ -66,6 +66,7 @@ async fn one(size: usize) {
         top_k: 5,
         threshold: None,
         min_speed_m_s: None,
+        normalisation: None,
     };
     let who = service.authenticate(KEY, None).await.expect("key");
     let runs = if size >= 100_000 { 20 } else { 50 };

@@ -2,7 +2,12 @@
 
 use anyhow::{Result, anyhow};
 use clap::Args;
-use gaitkeeper::evaluation::{EvalOptions, Manifest, evaluate, paper_table, write_report};
+use gaitkeeper::evaluation::{
+    EvalOptions, Manifest, evaluate, paper_table, read_wide_manifest, wide_gallery,
+    wide_gallery_markdown, write_report,
+};
+use gaitkeeper::model::TrainConfig;
+use gaitkeeper::recognition::{Cohort, ScoreNormalisation};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -28,6 +33,16 @@ pub struct EvalArgs {
     /// Skip the open-set rotations.
     #[arg(long)]
     no_open_set: bool,
+    /// The wide-gallery manifest: every shipped person with enough walks enrolled, the rest never
+    /// enrolled; every score normalisation side by side (`wide-gallery.md` in the report folder).
+    #[arg(long, default_value = "data/manifests/cmu-wide.json")]
+    wide_manifest: PathBuf,
+    /// Skip the wide-gallery protocol.
+    #[arg(long)]
+    no_wide: bool,
+    /// The normalisation whose wolf and lamb rates the wide-gallery report details.
+    #[arg(long, default_value_t = ScoreNormalisation::default())]
+    normalisation: ScoreNormalisation,
 }
 
 /// Runs `eval`.
@@ -62,6 +77,27 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     bar.finish_and_clear();
     write_report(&report, &args.out)?;
     println!("{}", paper_table(&report));
+    if !args.no_wide {
+        let wide = read_wide_manifest(&args.wide_manifest).map_err(|e| anyhow!(e))?;
+        let corpus = wide.load(&args.data).map_err(|e| anyhow!(e))?;
+        let result = wide_gallery(&wide, &corpus, Cohort::shipped(), &TrainConfig::default())
+            .map_err(|e| anyhow!(e))?;
+        let table = wide_gallery_markdown(&result, args.normalisation);
+        std::fs::write(
+            args.out.join("wide-gallery.md"),
+            format!(
+                "# Wide gallery: {}\n\n{}\n\nEach probe's scores use Z-norm statistics and a \
+                 background model computed from the shipped cohort without the probe's person \
+                 (leave-person-out), and each model's statistics leave out its own person.\n\n{table}",
+                wide.name, wide.description
+            ),
+        )?;
+        std::fs::write(
+            args.out.join("wide-gallery.json"),
+            serde_json::to_string_pretty(&result)?,
+        )?;
+        println!("{table}");
+    }
     println!("report written to {}", args.out.join("report.md").display());
     Ok(())
 }

@@ -5,7 +5,9 @@ use super::score::{load_model, subject_id};
 use anyhow::{Context, Result, ensure};
 use clap::Args;
 use gaitkeeper::model::SubjectModel;
-use gaitkeeper::recognition::{DEFAULT_THRESHOLD, IdentifyOptions, QualityOptions, identify};
+use gaitkeeper::recognition::{
+    IdentifyOptions, QualityOptions, ScoreNormalisation, calibrate, identify,
+};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `identify`.
@@ -22,10 +24,15 @@ pub struct IdentifyArgs {
     /// Candidates to list.
     #[arg(long, default_value_t = 5)]
     top: usize,
-    /// Decision threshold on the normalised score (nats per frame per dimension below the model's
-    /// own training fit).
-    #[arg(long, default_value_t = DEFAULT_THRESHOLD, allow_negative_numbers = true)]
-    threshold: f64,
+    /// Decision threshold on the normalised score (default: the normalisation's own; for the
+    /// default `ubm`, nats per frame per channel the model fits better than the background).
+    #[arg(long, allow_negative_numbers = true)]
+    threshold: Option<f64>,
+    /// Score normalisation: ubm (ratio against the shipped background model), z_norm (against
+    /// the shipped impostor cohort), reference (against the model's own training fit only),
+    /// t_norm (against the other models' scores), zt_norm.
+    #[arg(long, default_value_t = ScoreNormalisation::default())]
+    normalisation: ScoreNormalisation,
     /// Slowest root speed (m/s) that counts as walking; 0 for treadmill captures.
     #[arg(long, default_value_t = QualityOptions::default().min_speed_m_s)]
     min_speed: f64,
@@ -36,7 +43,8 @@ pub struct IdentifyArgs {
     read: ReadArgs,
 }
 
-/// Loads every `*.json` model of a directory, with its subject id.
+/// Loads every `*.json` model of a directory, with its subject id; a model written before cohort
+/// statistics existed gets them computed on load.
 pub fn load_gallery(dir: &Path) -> Result<Vec<SubjectModel>> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("{}", dir.display()))?
@@ -54,6 +62,9 @@ pub fn load_gallery(dir: &Path) -> Result<Vec<SubjectModel>> {
         .map(|path| {
             let mut model = load_model(path)?;
             model.subject = subject_id(&model, path);
+            if model.cohort.is_none() {
+                calibrate(&mut model);
+            }
             Ok(model)
         })
         .collect()
@@ -66,7 +77,10 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
     let motion = args.read.motion(&args.walk, &skeleton)?;
     let options = IdentifyOptions {
         top_k: args.top,
-        threshold: args.threshold,
+        threshold: args
+            .threshold
+            .unwrap_or(args.normalisation.default_threshold()),
+        normalisation: args.normalisation,
         quality: QualityOptions {
             min_speed_m_s: args.min_speed,
             ..QualityOptions::default()
@@ -85,7 +99,10 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
     for issue in &result.quality.issues {
         println!("  quality: {issue}");
     }
-    println!("  threshold {:.2}", result.threshold);
+    println!(
+        "  threshold {:.2} ({})",
+        result.threshold, args.normalisation
+    );
     for c in &result.candidates {
         println!(
             "  {:<16} score {:>8.2}   {:>10.2} nats/frame",

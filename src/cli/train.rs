@@ -120,7 +120,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 motion,
             })
             .collect();
-        train_subject(&subject, &walks, &config)?
+        let mut model = train_subject(&subject, &walks, &config)?;
+        gaitkeeper::recognition::calibrate(&mut model);
+        model
     };
     std::fs::write(&args.out, model.to_json())
         .with_context(|| format!("writing {}", args.out.display()))?;

@@ -8,6 +8,7 @@ mod report;
 mod split;
 mod svg;
 mod verification;
+mod wide_gallery;
 
 pub use identification::{
     ClosedSet, Confusion, OpenSet, OpenSetPoint, ProbeScores, closed_set, confusion, open_set_point,
@@ -22,3 +23,7 @@ pub use rates::{McNemar, Proportion};
 pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};
 pub use split::{Method, RankBy, Split, SplitScores, run_split};
 pub use verification::{OperatingPoint, Verification, operating_point};
+pub use wide_gallery::{
+    VerificationSummary, WideGallery, WideResult, read_wide_manifest, wide_gallery,
+    wide_gallery_markdown,
+};

@@ -8,7 +8,7 @@ use super::split::{Method, RankBy, Split, SplitScores, run_split};
 use super::verification::Verification;
 use crate::hmm::{CovarianceKind, InitMethod};
 use crate::model::TrainConfig;
-use crate::recognition::DEFAULT_THRESHOLD;
+use crate::recognition::REFERENCE_THRESHOLD;
 use serde::{Deserialize, Serialize};
 
 /// A named recogniser.
@@ -298,7 +298,7 @@ pub fn evaluate(
     progress("done", 1, 1);
     Ok(Report {
         manifest: manifest.clone(),
-        threshold: DEFAULT_THRESHOLD,
+        threshold: REFERENCE_THRESHOLD,
         main_split: main_split_results,
         chance: 1.0 / subjects.len() as f64,
         cross_validation,
@@ -390,7 +390,7 @@ fn summarise_main(
         let ranked = scores.ranking.iter().find(|r| r.probe == probe.probe)?;
         let (top, _) = ranked.top()?;
         let score = probe.scores.iter().find(|(s, _)| s == top)?.1;
-        (score >= DEFAULT_THRESHOLD).then(|| top.to_string())
+        (score >= REFERENCE_THRESHOLD).then(|| top.to_string())
     };
     let unseen_decisions = pick(&scores.decision, &test_names);
     let impostor_names: Vec<String> = manifest
@@ -523,7 +523,7 @@ fn open_set(
     let open = OpenSet::from_probes(&decisions);
     let mated: Vec<&ProbeScores> = decisions.iter().filter(|p| p.is_mated()).collect();
     let non_mated: Vec<&ProbeScores> = decisions.iter().filter(|p| !p.is_mated()).collect();
-    let accepted = |p: &ProbeScores| p.top().is_some_and(|(_, s)| s >= DEFAULT_THRESHOLD);
+    let accepted = |p: &ProbeScores| p.top().is_some_and(|(_, s)| s >= REFERENCE_THRESHOLD);
     Ok(OpenSetResult {
         name: configuration.name.clone(),
         verification: Verification::from_scores(&genuine, &impostor),

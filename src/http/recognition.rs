@@ -26,10 +26,16 @@ struct JudgeQuery {
     /// Candidates returned, 1 to 100 (default 5).
     #[param(minimum = 1, maximum = 100)]
     top_k: Option<usize>,
-    /// A stricter decision threshold on the normalised score than the deployment's (default
-    /// -2.5); a looser one needs an admin key (403 otherwise).
+    /// A stricter decision threshold on the normalised score than the deployment's (default 3.0
+    /// under Z-norm; another normalisation's own default otherwise); a looser one needs an admin
+    /// key (403 otherwise).
     #[param(minimum = -1000000, maximum = 1000000)]
     threshold: Option<f64>,
+    /// Score normalisation: `z_norm` (default: impostor standard deviations above the model's
+    /// impostor mean, measured on the shipped cohort), `reference` (against the model's own
+    /// training fit only), `ubm` (ratio against the shipped background model), `t_norm`
+    /// (against the other models' scores for the walk) or `zt_norm`.
+    normalisation: Option<String>,
     /// A higher walking-speed floor of the quality gate in m/s than the deployment's (default
     /// 0.1); a lower one (0 for treadmills) needs an admin key.
     #[param(minimum = 0, maximum = 100)]
@@ -42,11 +48,12 @@ struct CandidateView {
     subject_id: String,
     /// The model version that scored the walk.
     model_version: i64,
-    /// Normalised score: 0 fits as well as the subject's training walks; compared with `threshold`.
+    /// Normalised score (ranking key, compared with `threshold`): under Z-norm, how many of the
+    /// model's impostor standard deviations the walk scores above its impostor mean.
     score: f64,
     /// Raw log-likelihood of the walk's joint angles (nats).
     log_likelihood: f64,
-    /// Raw log-likelihood per frame (ranking key).
+    /// Raw log-likelihood per frame (breaks ties of `score`).
     log_likelihood_per_frame: f64,
 }
 
@@ -134,12 +141,19 @@ fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, Up
         return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
     }
     let (_, amc) = parts.amcs.remove(0);
+    let normalisation = query
+        .normalisation
+        .as_deref()
+        .map(str::parse)
+        .transpose()
+        .map_err(|e: String| ServiceError::invalid("normalisation", e))?;
     Ok(IdentifyRequest {
         asf: parts.asf,
         amc,
         top_k: query.top_k.unwrap_or(5),
         threshold: query.threshold,
         min_speed_m_s: query.min_speed_m_s,
+        normalisation,
     })
 }
 

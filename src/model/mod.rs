@@ -9,7 +9,8 @@ mod validate;
 pub use config::TrainConfig;
 pub use error::ModelError;
 pub use subject_model::{
-    Calibration, MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary, median,
+    Calibration, CohortStats, MIN_COHORT_SD, MODEL_FORMAT_VERSION, ModelScore, SubjectModel,
+    TrainingSummary, median,
 };
 pub use train::{
     TrainingWalk, train_from_features, train_subject, train_subject_with_progress,

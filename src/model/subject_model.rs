@@ -65,6 +65,24 @@ pub struct SubjectModel {
     /// Why no style could be learnt, when it could not.
     #[serde(default)]
     pub style_error: Option<String>,
+    /// Its scores on the shipped impostor cohort (Z-norm); `None` in models written before it.
+    #[serde(default)]
+    pub cohort: Option<CohortStats>,
+}
+
+/// Smallest cohort spread a model may store: Z-norm divides by it.
+pub const MIN_COHORT_SD: f64 = 0.05;
+
+/// A model's normalised scores on walks of people it was not trained on, for Z-norm: an impostor
+/// scores about 0 after `(score - mean) / sd` whatever the model's breadth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CohortStats {
+    /// Mean normalised score of the cohort walks.
+    pub mean: f64,
+    /// Their standard deviation.
+    pub sd: f64,
+    /// Cohort walks scored.
+    pub walks: usize,
 }
 
 /// A walk's likelihood under one model, on the raw joint-angle scale.

@@ -34,6 +34,12 @@ const MAX_ABS_LOADING: f64 = 1e3;
 /// below its peak (the CMU models: 0.44 to 0.65); a reference further down would raise every
 /// walk's normalised score, so it is refused.
 const MAX_REFERENCE_GAP: f64 = 2.5;
+/// Fewest and most cohort walks behind a model's Z-norm statistics.
+const MIN_COHORT_WALKS: usize = 2;
+const MAX_COHORT_WALKS: usize = 4096;
+/// Largest cohort mean magnitude and spread (normalised-score units).
+const MAX_ABS_COHORT_SCORE: f64 = 1e4;
+use super::subject_model::MIN_COHORT_SD;
 /// Longest name in a model (subject, training walk).
 const MAX_NAME_CHARS: usize = 256;
 /// Most frames of one training walk.
@@ -126,6 +132,7 @@ impl SubjectModel {
         check_config(&self.config, self)?;
         self.check_training()?;
         self.check_calibration()?;
+        self.check_cohort()?;
         if let Some(style) = &self.style {
             if self.projection.is_some() {
                 return Err(bad("style", "a model of PCA features has no style"));
@@ -469,6 +476,34 @@ impl SubjectModel {
                 ),
             )
         })
+    }
+}
+
+impl SubjectModel {
+    /// Cohort statistics: enough walks, a spread within bounds, and a mean no higher than any
+    /// walk can score (the model's peak density against its reference).
+    fn check_cohort(&self) -> Result<(), ModelError> {
+        let Some(stats) = &self.cohort else {
+            return Ok(());
+        };
+        if !(MIN_COHORT_WALKS..=MAX_COHORT_WALKS).contains(&stats.walks) {
+            return Err(bad(
+                "cohort.walks",
+                format!(
+                    "{} is outside {MIN_COHORT_WALKS} to {MAX_COHORT_WALKS}",
+                    stats.walks
+                ),
+            ));
+        }
+        let highest = (self.peak_log_density() - self.calibration.reference)
+            / self.layout.len().max(1) as f64;
+        within(
+            "cohort.mean",
+            stats.mean,
+            -MAX_ABS_COHORT_SCORE,
+            highest + 1e-9,
+        )?;
+        within("cohort.sd", stats.sd, MIN_COHORT_SD, MAX_ABS_COHORT_SCORE)
     }
 }
 

@@ -10,14 +10,16 @@
 
 use crate::features::FeatureLayout;
 use crate::hmm::Covariance;
-use crate::model::SubjectModel;
+use crate::model::{CohortStats, MIN_COHORT_SD, SubjectModel};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 /// Most states a compact model handles (the screening kernels are unrolled per state count).
 pub const MAX_COMPACT_STATES: usize = 8;
 
-const MAGIC: &[u8; 4] = b"GKC1";
+/// Bytes written since models carry cohort statistics; [`MAGIC_V1`] bytes (without them) still read.
+const MAGIC: &[u8; 4] = b"GKC2";
+const MAGIC_V1: &[u8; 4] = b"GKC1";
 
 /// A subject model reduced to what scoring needs, in `f32`.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +28,8 @@ pub struct CompactModel {
     states: usize,
     dims: usize,
     reference: f64,
+    /// The model's Z-norm statistics (mean, sd), when it has them.
+    cohort: Option<(f64, f64)>,
     /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
     /// start (states) | transitions (states × states, row = from)`.
     slab: Box<[f32]>,
@@ -118,6 +122,7 @@ impl CompactModel {
             states,
             dims,
             reference: model.calibration.reference,
+            cohort: model.cohort.as_ref().map(|c| (c.mean, c.sd)),
             slab: slab.into_boxed_slice(),
         })
     }
@@ -144,6 +149,12 @@ impl CompactModel {
     /// The calibration reference of the normalised score.
     pub fn reference(&self) -> f64 {
         self.reference
+    }
+
+    /// The model's Z-norm statistics, when it has them.
+    pub fn cohort_stats(&self) -> Option<CohortStats> {
+        self.cohort
+            .map(|(mean, sd)| CohortStats { mean, sd, walks: 2 })
     }
 
     /// Per-state means on the raw scale (`states × dims`, state-major).
@@ -178,8 +189,8 @@ impl CompactModel {
         std::mem::size_of::<Self>() + self.slab.len() * 4
     }
 
-    /// The storable form: magic, state and channel counts, reference, the layout as JSON
-    /// (length first), then the slab; numbers little endian.
+    /// The storable form: magic, state and channel counts, reference, cohort mean and spread (NaN
+    /// without statistics), the layout as JSON (length first), then the slab; little endian.
     pub fn to_bytes(&self) -> Vec<u8> {
         let layout = serde_json::to_vec(&*self.layout).unwrap_or_default();
         let mut out = Vec::with_capacity(24 + layout.len() + self.slab.len() * 4);
@@ -187,6 +198,9 @@ impl CompactModel {
         out.extend_from_slice(&(self.states as u32).to_le_bytes());
         out.extend_from_slice(&(self.dims as u32).to_le_bytes());
         out.extend_from_slice(&self.reference.to_le_bytes());
+        let (mean, sd) = self.cohort.unwrap_or((f64::NAN, f64::NAN));
+        out.extend_from_slice(&mean.to_le_bytes());
+        out.extend_from_slice(&sd.to_le_bytes());
         out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
         out.extend_from_slice(&layout);
         for value in self.slab.iter() {
@@ -204,23 +218,45 @@ impl CompactModel {
                 .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
                 .ok_or_else(|| fail("truncated header"))
         };
-        if bytes.get(..4) != Some(MAGIC.as_slice()) {
-            return Err(fail("missing header"));
-        }
+        let float = |at: usize| -> Result<f64, CompactError> {
+            bytes
+                .get(at..at + 8)
+                .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
+                .ok_or_else(|| fail("truncated header"))
+        };
+        let with_cohort = match bytes.get(..4) {
+            Some(magic) if magic == MAGIC => true,
+            Some(magic) if magic == MAGIC_V1 => false,
+            _ => return Err(fail("missing header")),
+        };
         let (states, dims) = (word(4)? as usize, word(8)? as usize);
-        let reference = bytes
-            .get(12..20)
-            .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
-            .ok_or_else(|| fail("truncated header"))?;
-        let layout_len = word(20)? as usize;
+        let reference = float(12)?;
+        let (cohort, at) = if with_cohort {
+            let (mean, sd) = (float(20)?, float(28)?);
+            let cohort = match (mean.is_nan(), sd.is_nan()) {
+                (true, true) => None,
+                _ if mean.is_finite()
+                    && mean.abs() <= 1e4
+                    && (MIN_COHORT_SD..=1e4).contains(&sd) =>
+                {
+                    Some((mean, sd))
+                }
+                _ => return Err(fail("cohort statistics out of range")),
+            };
+            (cohort, 36)
+        } else {
+            (None, 20)
+        };
+        let layout_len = word(at)? as usize;
+        let body_at = at + 4 + layout_len;
         let layout_json = bytes
-            .get(24..24 + layout_len)
+            .get(at + 4..body_at)
             .ok_or_else(|| fail("truncated layout"))?;
         let layout = layouts.parse(layout_json)?;
         if states == 0 || states > MAX_COMPACT_STATES || dims != layout.len() {
             return Err(fail("state or channel count out of range"));
         }
-        let body = &bytes[24 + layout_len..];
+        let body = &bytes[body_at..];
         if body.len() != Self::slab_len(states, dims) * 4 {
             return Err(fail("wrong length"));
         }
@@ -236,6 +272,7 @@ impl CompactModel {
             states,
             dims,
             reference,
+            cohort,
             slab,
         })
     }

@@ -1,20 +1,24 @@
 //! Identification (1:N) and verification (1:1) of a walk against enrolled subject models.
 //!
-//! Every candidate gets a normalised score: how much worse than that model's own training walks the
-//! median frame of the probe fits, in nats per frame per dimension. Genuine walks score near 0; other
-//! people's walks score far below the default threshold. Candidates are ranked by this score (ties by
-//! per-frame log-likelihood), and the top one is accepted when its score reaches the threshold. The
-//! median makes both robust to a stretch of frames that fits no one (a stumble, a turn).
+//! Every candidate gets a reference score: how much worse than that model's own training walks the
+//! median frame of the probe fits, in nats per frame per dimension (the median makes it robust to
+//! a stretch of frames that fits no one: a stumble, a turn). The reference score is then made
+//! comparable across models by a [`ScoreNormalisation`] (Z-norm against the shipped cohort by default).
+//! Candidates are ranked by the normalised score (ties by per-frame log-likelihood), and the top
+//! one is accepted when its score reaches the threshold.
 
+use super::gallery::{ProbeFeatures, finish, score_exactly};
+use super::normalisation::{ScoreNormalisation, shipped_ubm};
 use super::quality::{Quality, QualityOptions, assess_quality};
 use crate::mocap::{Motion, Skeleton};
 use crate::model::{ModelError, SubjectModel};
-use nalgebra::DMatrix;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Default decision threshold on the normalised score.
-pub const DEFAULT_THRESHOLD: f64 = -2.5;
+/// Decision threshold on the reference score ([`ScoreNormalisation::Reference`]).
+pub const REFERENCE_THRESHOLD: f64 = -2.5;
+
+/// Default decision threshold: that of the default normalisation.
+pub const DEFAULT_THRESHOLD: f64 = ScoreNormalisation::Ubm.default_threshold();
 
 /// Options of [`identify`] and [`verify`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -23,6 +27,9 @@ pub struct IdentifyOptions {
     pub top_k: usize,
     /// Threshold on the normalised score. Default [`DEFAULT_THRESHOLD`].
     pub threshold: f64,
+    /// How scores are normalised across models. Default: the ratio against the background model.
+    #[serde(default)]
+    pub normalisation: ScoreNormalisation,
     /// The input-quality gate.
     pub quality: QualityOptions,
 }
@@ -32,6 +39,7 @@ impl Default for IdentifyOptions {
         IdentifyOptions {
             top_k: 5,
             threshold: DEFAULT_THRESHOLD,
+            normalisation: ScoreNormalisation::default(),
             quality: QualityOptions::default(),
         }
     }
@@ -102,62 +110,28 @@ pub struct Verification {
     pub quality: Quality,
 }
 
-/// Scores the probe against every model whose layout it has; fails only if none can score it.
+/// Scores the probe against every model whose layout it has, with the reference score; fails
+/// only if none can score it.
 pub fn score_gallery(
     gallery: &[&SubjectModel],
     motion: &Motion,
 ) -> Result<Vec<Candidate>, ModelError> {
-    let mut features: Vec<(
-        &crate::features::FeatureLayout,
-        Result<DMatrix<f64>, ModelError>,
-    )> = Vec::new();
-    for model in gallery {
-        if !features.iter().any(|(layout, _)| **layout == model.layout) {
-            features.push((&model.layout, model.raw_features(motion)));
-        }
-    }
-    let raw_for = |model: &SubjectModel| {
-        features
-            .iter()
-            .find(|(layout, _)| **layout == model.layout)
-            .map(|(_, raw)| raw)
-    };
-    let scored: Vec<Result<Candidate, ModelError>> = gallery
-        .par_iter()
-        .map(|model| {
-            let raw = match raw_for(model) {
-                Some(Ok(raw)) => raw,
-                Some(Err(error)) => return Err(error.clone()),
-                None => return Err(ModelError::NoWalks),
-            };
-            let frames = model.frame_log_likelihoods(raw)?;
-            let count = frames.len().max(1) as f64;
-            let log_likelihood: f64 = frames.iter().sum();
-            Ok(Candidate {
-                subject: model.subject.clone(),
-                score: model.normalised_score(frames),
-                log_likelihood,
-                log_likelihood_per_frame: log_likelihood / count,
-            })
-        })
-        .collect();
-    let mut first_error = None;
-    let mut candidates = Vec::with_capacity(scored.len());
-    for result in scored {
-        match result {
-            Ok(candidate) => candidates.push(candidate),
-            Err(error) => {
-                first_error.get_or_insert(error);
-            }
-        }
-    }
-    if candidates.is_empty()
-        && let Some(error) = first_error
-    {
-        return Err(error);
-    }
-    rank(&mut candidates);
-    Ok(candidates)
+    score_gallery_with(gallery, motion, ScoreNormalisation::Reference)
+}
+
+/// Scores the probe against every model whose layout it has, normalised as asked; fails only if
+/// none can score it.
+pub fn score_gallery_with(
+    gallery: &[&SubjectModel],
+    motion: &Motion,
+    normalisation: ScoreNormalisation,
+) -> Result<Vec<Candidate>, ModelError> {
+    score_exactly(
+        gallery,
+        &mut ProbeFeatures::new(motion.clone()),
+        normalisation,
+        shipped_ubm(),
+    )
 }
 
 /// Who is this walk? Ranks the gallery and decides match or unknown.
@@ -168,12 +142,12 @@ pub fn identify(
     options: &IdentifyOptions,
 ) -> Result<Identification, ModelError> {
     let quality = assess_quality(skeleton, motion, &options.quality);
-    let candidates = if gallery.is_empty() {
-        Vec::new()
-    } else {
-        score_gallery(gallery, motion)?
-    };
-    Ok(decide(candidates, quality, options))
+    finish(
+        gallery,
+        &mut ProbeFeatures::new(motion.clone()),
+        quality,
+        options,
+    )
 }
 
 /// Orders candidates best first (by score, then per-frame log-likelihood, then subject id).
@@ -223,7 +197,7 @@ pub fn verify(
     options: &IdentifyOptions,
 ) -> Result<Verification, ModelError> {
     let quality = assess_quality(skeleton, motion, &options.quality);
-    let candidate = score_gallery(&[claimed], motion)?
+    let candidate = score_gallery_with(&[claimed], motion, options.normalisation)?
         .into_iter()
         .next()
         .ok_or(ModelError::NoWalks)?;

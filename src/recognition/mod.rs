@@ -1,16 +1,28 @@
 //! Identification: scoring walks against enrolled models, deciding match or unknown, baselines.
 
+mod cohort;
 mod compact;
 mod dtw;
+mod gallery;
 mod identify;
+mod normalisation;
 mod quality;
 mod screen;
 
+pub use cohort::{COHORT_WINDOW_FRAMES, Cohort, CohortError, CohortWalk};
 pub use compact::{CompactError, CompactModel, Layouts, MAX_COMPACT_STATES};
 pub use dtw::dtw_distance;
+pub use gallery::{
+    GalleryEntry, ProbeFeatures, SHORTLIST_EXTRA, finish, finish_with_background, score_exactly,
+    shortlist_gallery,
+};
 pub use identify::{
-    Candidate, DEFAULT_THRESHOLD, Decision, Identification, IdentifyOptions, UnknownReason,
-    Verification, decide, identify, rank, score_gallery, verify,
+    Candidate, DEFAULT_THRESHOLD, Decision, Identification, IdentifyOptions, REFERENCE_THRESHOLD,
+    UnknownReason, Verification, decide, identify, rank, score_gallery, score_gallery_with, verify,
+};
+pub use normalisation::{
+    RawScore, ScoreNormalisation, T_NORM_COHORT, calibrate, cohort_scores, cohort_stats, normalise,
+    reference_score, shipped_ubm, stats_of, ubm_ratio, z_norm,
 };
 pub use quality::{Quality, QualityOptions, assess_quality};
 pub use screen::{Probe, Screened, screen_scores, shortlist};

@@ -4,14 +4,12 @@
 use super::error::ServiceError;
 use super::walks;
 use super::{Gallery, Principal, Scope, Scoring, Service};
-use crate::features::{FeatureError, FeatureLayout, extract_features};
-use crate::mocap::Motion;
+use crate::features::FeatureError;
 use crate::model::{ModelError, SubjectModel};
 use crate::recognition::{
-    CompactModel, Decision, IdentifyOptions, Probe, Quality, UnknownReason, assess_quality, decide,
-    score_gallery, shortlist, verify,
+    Decision, GalleryEntry, IdentifyOptions, ProbeFeatures, Quality, SHORTLIST_EXTRA,
+    ScoreNormalisation, UnknownReason, assess_quality, finish, shortlist_gallery, verify,
 };
-use std::sync::Arc;
 
 /// A probe walk and how to judge it.
 #[derive(Debug, Clone)]
@@ -26,6 +24,8 @@ pub struct IdentifyRequest {
     pub threshold: Option<f64>,
     /// Walking-speed floor of the quality gate override (0 for treadmill captures).
     pub min_speed_m_s: Option<f64>,
+    /// Score normalisation (default Z-norm); another one brings its own default threshold.
+    pub normalisation: Option<ScoreNormalisation>,
 }
 
 /// A candidate with the model version that scored it.
@@ -91,7 +91,13 @@ fn options(
         return Err(ServiceError::invalid("top_k", "between 1 and 100"));
     }
     options.top_k = request.top_k;
-    options.threshold = config.threshold;
+    options.normalisation = request.normalisation.unwrap_or_default();
+    let base = if options.normalisation == ScoreNormalisation::default() {
+        config.threshold
+    } else {
+        options.normalisation.default_threshold()
+    };
+    options.threshold = base;
     options.quality.min_speed_m_s = config.min_speed_m_s;
     let admin = who.require(Scope::Admin).is_ok();
     if let Some(threshold) = request.threshold {
@@ -101,7 +107,7 @@ fn options(
                 "a finite number between -1000000 and 1000000",
             ));
         }
-        if threshold < config.threshold && !admin {
+        if threshold < base && !admin {
             return Err(ServiceError::Forbidden("admin"));
         }
         options.threshold = threshold;
@@ -144,65 +150,15 @@ fn model_error(error: ModelError) -> ServiceError {
     }
 }
 
-/// Candidates re-scored exactly beyond the `top_k` shown.
-const SHORTLIST_EXTRA: usize = 16;
-
-/// The gallery entries to score exactly: the screening shortlist plus every entry without a
-/// compact form or that screening could not score.
-fn screen_gallery(
-    gallery: &Gallery,
-    motion: &Motion,
-    keep: usize,
-) -> Result<Vec<usize>, ServiceError> {
-    let mut exact = Vec::new();
-    let mut groups: Vec<(&Arc<FeatureLayout>, Vec<usize>)> = Vec::new();
-    for (index, entry) in gallery.iter().enumerate() {
-        match &entry.scoring {
-            Scoring::Exact(_) => exact.push(index),
-            Scoring::Compact(compact) => {
-                match groups
-                    .iter_mut()
-                    .find(|(layout, _)| Arc::ptr_eq(layout, compact.layout()))
-                {
-                    Some((_, members)) => members.push(index),
-                    None => groups.push((compact.layout(), vec![index])),
-                }
-            }
-        }
-    }
-    let mut first_error = None;
-    let mut screened = Vec::new();
-    for (layout, members) in groups {
-        let raw = match extract_features(motion, layout) {
-            Ok(raw) => raw,
-            Err(error) => {
-                first_error.get_or_insert(error);
-                continue;
-            }
-        };
-        let probe = Probe::new(&raw);
-        let compact: Vec<&CompactModel> = members
-            .iter()
-            .filter_map(|&i| match &gallery[i].scoring {
-                Scoring::Compact(compact) => Some(compact),
-                Scoring::Exact(_) => None,
-            })
-            .collect();
-        let (best, unscreened) = shortlist(&compact, &probe, keep);
-        screened.extend(best.into_iter().map(|s| (s.score, members[s.index])));
-        exact.extend(unscreened.into_iter().map(|i| members[i]));
-    }
-    screened.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    exact.extend(screened.into_iter().take(keep).map(|(_, index)| index));
-    if exact.is_empty()
-        && let Some(error) = first_error
-    {
-        return Err(model_error(ModelError::Features {
-            walk: "probe".into(),
-            source: error,
-        }));
-    }
-    Ok(exact)
+/// The gallery's entries as the pipeline sees them.
+fn entries(gallery: &Gallery) -> Vec<GalleryEntry<'_>> {
+    gallery
+        .iter()
+        .map(|entry| match &entry.scoring {
+            Scoring::Exact(model) => GalleryEntry::Exact(model),
+            Scoring::Compact(compact) => GalleryEntry::Compact(compact),
+        })
+        .collect()
 }
 
 impl Service {
@@ -224,15 +180,18 @@ impl Service {
         let amc = request.amc;
         let scan = gallery.clone();
         let keep = options.top_k + SHORTLIST_EXTRA;
-        let (walk, quality, shortlisted) = self
+        let (mut probe, quality, shortlisted) = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let mut budget = walks::Budget::new(&limits);
                 let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
                 let walk = walks::read_walk(skeleton, &amc, &limits, &mut budget)?;
                 let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
-                let shortlisted = screen_gallery(&scan, &walk.motion, keep)?;
-                Ok((walk, quality, shortlisted))
+                let mut probe = ProbeFeatures::new(walk.motion);
+                let shortlisted =
+                    shortlist_gallery(&entries(&scan), &mut probe, keep, options.normalisation)
+                        .map_err(model_error)?;
+                Ok((probe, quality, shortlisted))
             })
             .await??;
         let models = futures_util::future::try_join_all(
@@ -245,12 +204,7 @@ impl Service {
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let refs: Vec<&SubjectModel> = models.iter().map(|m| &**m).collect();
-                let candidates = if refs.is_empty() {
-                    Vec::new()
-                } else {
-                    score_gallery(&refs, &walk.motion).map_err(model_error)?
-                };
-                Ok(decide(candidates, quality, &options))
+                finish(&refs, &mut probe, quality, &options).map_err(model_error)
             })
             .await??;
         let version_of = |subject: &str| {

@@ -291,8 +291,11 @@ impl Service {
                     .collect();
                 let progress =
                     |p: f64| reported.store((0.1 + 0.85 * p).to_bits(), Ordering::Relaxed);
-                train_subject_with_progress(&subject_id, &training, &config, &progress)
-                    .map_err(|e| ServiceError::invalid("samples", e.to_string()))
+                let mut model =
+                    train_subject_with_progress(&subject_id, &training, &config, &progress)
+                        .map_err(|e| ServiceError::invalid("samples", e.to_string()))?;
+                crate::recognition::calibrate(&mut model);
+                Ok(model)
             })
             .await;
         reporter.abort();

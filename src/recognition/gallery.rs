@@ -1,0 +1,271 @@
+//! The one identification pipeline, for the CLI and the service alike: the probe's features are
+//! computed once per layout; [`shortlist_gallery`] screens the compact models and keeps the best
+//! few (with every model that has no compact form); [`finish`] scores those exactly, normalises
+//! the scores and decides. Exact scores, ranking and decision are those of scoring every model.
+
+use super::compact::CompactModel;
+use super::identify::{Candidate, Identification, IdentifyOptions, decide, rank};
+use super::normalisation::{
+    RawScore, ScoreNormalisation, T_NORM_COHORT, normalise, shipped_ubm, ubm_ratio, z_norm,
+};
+use super::quality::Quality;
+use super::screen::{Probe, screen_scores};
+use crate::features::{FeatureLayout, extract_features};
+use crate::mocap::Motion;
+use crate::model::{ModelError, SubjectModel};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+/// A probe walk and its raw features, computed once per feature layout asked for.
+#[derive(Debug, Clone)]
+pub struct ProbeFeatures {
+    motion: Motion,
+    features: Vec<(FeatureLayout, Result<DMatrix<f64>, ModelError>)>,
+}
+
+impl ProbeFeatures {
+    /// The probe, before any feature is computed.
+    pub fn new(motion: Motion) -> ProbeFeatures {
+        ProbeFeatures {
+            motion,
+            features: Vec::new(),
+        }
+    }
+
+    /// The walk.
+    pub fn motion(&self) -> &Motion {
+        &self.motion
+    }
+
+    /// Raw features in `layout` (computed on first request).
+    pub fn raw(&mut self, layout: &FeatureLayout) -> &Result<DMatrix<f64>, ModelError> {
+        let at = match self.features.iter().position(|(l, _)| l == layout) {
+            Some(at) => at,
+            None => {
+                let raw =
+                    extract_features(&self.motion, layout).map_err(|source| ModelError::Features {
+                        walk: "probe".into(),
+                        source,
+                    });
+                self.features.push((layout.clone(), raw));
+                self.features.len() - 1
+            }
+        };
+        &self.features[at].1
+    }
+
+    fn computed(&self, layout: &FeatureLayout) -> Option<&Result<DMatrix<f64>, ModelError>> {
+        self.features
+            .iter()
+            .find(|(l, _)| l == layout)
+            .map(|(_, raw)| raw)
+    }
+}
+
+/// How a gallery entry scores: screened in compact form, or only exactly.
+#[derive(Debug, Clone, Copy)]
+pub enum GalleryEntry<'a> {
+    /// Screened first; re-scored exactly if shortlisted.
+    Compact(&'a CompactModel),
+    /// Scored exactly whenever the gallery is.
+    Exact(&'a SubjectModel),
+}
+
+/// Models re-scored exactly beyond the `top_k` shown: enough for T-norm's cohort of the best others.
+pub const SHORTLIST_EXTRA: usize = T_NORM_COHORT;
+
+/// The gallery entries to score exactly, as indices into `entries`: the `keep` best compact
+/// entries by their screened score under `normalisation`, plus every entry without a compact form
+/// or that screening could not score. Fails only when no entry could take the probe at all.
+pub fn shortlist_gallery(
+    entries: &[GalleryEntry<'_>],
+    probe: &mut ProbeFeatures,
+    keep: usize,
+    normalisation: ScoreNormalisation,
+) -> Result<Vec<usize>, ModelError> {
+    let mut exact = Vec::new();
+    let mut groups: Vec<(&FeatureLayout, Vec<usize>)> = Vec::new();
+    for (index, entry) in entries.iter().enumerate() {
+        match entry {
+            GalleryEntry::Exact(_) => exact.push(index),
+            GalleryEntry::Compact(compact) => {
+                let layout = &**compact.layout();
+                match groups
+                    .iter_mut()
+                    .find(|(l, _)| std::ptr::eq(*l, layout) || **l == *layout)
+                {
+                    Some((_, members)) => members.push(index),
+                    None => groups.push((layout, vec![index])),
+                }
+            }
+        }
+    }
+    let mut first_error = None;
+    let mut screened: Vec<(f64, usize)> = Vec::new();
+    for (layout, members) in groups {
+        let raw = match probe.raw(layout) {
+            Ok(raw) => raw,
+            Err(error) => {
+                first_error.get_or_insert_with(|| error.clone());
+                continue;
+            }
+        };
+        let screen_probe = Probe::new(raw);
+        let compact: Vec<&CompactModel> = members
+            .iter()
+            .filter_map(|&i| match entries[i] {
+                GalleryEntry::Compact(compact) => Some(compact),
+                GalleryEntry::Exact(_) => None,
+            })
+            .collect();
+        for ((&index, model), score) in members
+            .iter()
+            .zip(&compact)
+            .zip(screen_scores(&compact, &screen_probe))
+        {
+            match score {
+                Some(score) => screened.push((screening_key(model, score, normalisation), index)),
+                None => exact.push(index),
+            }
+        }
+    }
+    let order = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    if screened.len() > keep && keep > 0 {
+        screened.select_nth_unstable_by(keep - 1, order);
+    }
+    screened.truncate(keep);
+    screened.sort_by(order);
+    exact.extend(screened.into_iter().map(|(_, index)| index));
+    if exact.is_empty()
+        && let Some(error) = first_error
+    {
+        return Err(error);
+    }
+    Ok(exact)
+}
+
+/// What the shortlist is ordered by: the screened reference score, Z-normalised for Z-norm and
+/// ZT-norm; for the background ratio, the raw median (the background's share is the same for
+/// every model).
+fn screening_key(model: &CompactModel, reference: f64, normalisation: ScoreNormalisation) -> f64 {
+    match normalisation {
+        ScoreNormalisation::ZNorm | ScoreNormalisation::ZtNorm => {
+            z_norm(reference, model.cohort_stats().as_ref())
+        }
+        ScoreNormalisation::Ubm => reference + model.reference() / model.dims().max(1) as f64,
+        ScoreNormalisation::Reference | ScoreNormalisation::TNorm => reference,
+    }
+}
+
+/// Scores `models` exactly, normalises and decides (match when the probe passed the quality gate
+/// and the best normalised score reaches the threshold), against the shipped background model.
+pub fn finish(
+    models: &[&SubjectModel],
+    probe: &mut ProbeFeatures,
+    quality: Quality,
+    options: &IdentifyOptions,
+) -> Result<Identification, ModelError> {
+    finish_with_background(models, probe, quality, options, shipped_ubm())
+}
+
+/// [`finish`] against another background model (leave-person-out evaluation).
+pub fn finish_with_background(
+    models: &[&SubjectModel],
+    probe: &mut ProbeFeatures,
+    quality: Quality,
+    options: &IdentifyOptions,
+    background: Option<&SubjectModel>,
+) -> Result<Identification, ModelError> {
+    let candidates = if models.is_empty() {
+        Vec::new()
+    } else {
+        score_exactly(models, probe, options.normalisation, background)?
+    };
+    Ok(decide(candidates, quality, options))
+}
+
+/// Exact normalised scores of the probe under every model whose layout it has, best first;
+/// fails only if none can score it. `background` is the universal background model of
+/// [`ScoreNormalisation::Ubm`].
+pub fn score_exactly(
+    models: &[&SubjectModel],
+    probe: &mut ProbeFeatures,
+    normalisation: ScoreNormalisation,
+    background: Option<&SubjectModel>,
+) -> Result<Vec<Candidate>, ModelError> {
+    for model in models {
+        let _ = probe.raw(&model.layout);
+    }
+    let ubm = match normalisation {
+        ScoreNormalisation::Ubm => background,
+        _ => None,
+    };
+    if let Some(ubm) = ubm {
+        let _ = probe.raw(&ubm.layout);
+    }
+    let probe = &*probe;
+    let ubm_frames = ubm.and_then(|ubm| {
+        let raw = probe.computed(&ubm.layout)?.as_ref().ok()?;
+        Some((&ubm.layout, ubm.frame_log_likelihoods(raw).ok()?))
+    });
+    let scored: Vec<Result<(Candidate, RawScore, &SubjectModel), ModelError>> = models
+        .par_iter()
+        .map(|model| {
+            let raw = match probe.computed(&model.layout) {
+                Some(Ok(raw)) => raw,
+                Some(Err(error)) => return Err(error.clone()),
+                None => return Err(ModelError::NoWalks),
+            };
+            let frames = model.frame_log_likelihoods(raw)?;
+            let count = frames.len().max(1) as f64;
+            let log_likelihood: f64 = frames.iter().sum();
+            let ubm = ubm_frames
+                .as_ref()
+                .filter(|(layout, _)| **layout == model.layout)
+                .and_then(|(_, ubm)| ubm_ratio(&frames, ubm, model.layout.len()));
+            let reference = model.normalised_score(frames);
+            Ok((
+                Candidate {
+                    subject: model.subject.clone(),
+                    score: reference,
+                    log_likelihood,
+                    log_likelihood_per_frame: log_likelihood / count,
+                },
+                RawScore {
+                    reference,
+                    ubm_ratio: ubm,
+                },
+                *model,
+            ))
+        })
+        .collect();
+    let mut first_error = None;
+    let mut candidates = Vec::with_capacity(scored.len());
+    let mut raw = Vec::with_capacity(scored.len());
+    let mut stats = Vec::with_capacity(scored.len());
+    for result in scored {
+        match result {
+            Ok((candidate, score, model)) => {
+                candidates.push(candidate);
+                raw.push(score);
+                stats.push(model.cohort.as_ref());
+            }
+            Err(error) => {
+                first_error.get_or_insert(error);
+            }
+        }
+    }
+    if candidates.is_empty()
+        && let Some(error) = first_error
+    {
+        return Err(error);
+    }
+    for (candidate, score) in candidates
+        .iter_mut()
+        .zip(normalise(&raw, &stats, normalisation))
+    {
+        candidate.score = score;
+    }
+    rank(&mut candidates);
+    Ok(candidates)
+}
