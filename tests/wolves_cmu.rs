@@ -212,8 +212,16 @@ fn screened_and_exact_paths_decide_alike() {
             let quality = assess_quality(&skeleton, &motion, &options.quality);
             let mut probe = ProbeFeatures::new(motion);
             let exact = finish(&refs, &mut probe, quality.clone(), &options).expect("exact");
-            let kept = shortlist_gallery(&entries, &mut probe, 3, normalisation).expect("screen");
-            assert_eq!(kept.len(), 3);
+            // T-norm's cohort is the best other models: the service's shortlist keeps
+            // `SHORTLIST_EXTRA` of them beyond those shown, here all four.
+            let t_norm = matches!(
+                normalisation,
+                ScoreNormalisation::TNorm | ScoreNormalisation::ZtNorm
+            );
+            let keep = if t_norm { models.len() } else { 3 };
+            let kept =
+                shortlist_gallery(&entries, &mut probe, keep, normalisation).expect("screen");
+            assert_eq!(kept.len(), keep);
             let shortlisted: Vec<&SubjectModel> = kept.iter().map(|&i| &models[i]).collect();
             let screened = finish(&shortlisted, &mut probe, quality, &options).expect("screened");
             assert_eq!(
