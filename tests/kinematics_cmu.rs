@@ -59,9 +59,15 @@ fn every_walk_is_plausible_walking() {
             "{}: lowest foot {lowest_foot}",
             trial.name()
         );
-        let first = frames[0][0];
-        let last = frames[frames.len() - 1][0];
-        let travel = ((last.x - first.x).powi(2) + (last.z - first.z).powi(2)).sqrt();
+        // Path length of the root over the ground, sampled every 0.25 s (09_12 walks forward,
+        // backward and sideways, so its net displacement is small).
+        let step = 30;
+        let travel: f64 = frames
+            .iter()
+            .step_by(step)
+            .zip(frames.iter().step_by(step).skip(1))
+            .map(|(a, b)| ((b[0].x - a[0].x).powi(2) + (b[0].z - a[0].z).powi(2)).sqrt())
+            .sum();
         let seconds = motion.duration_s();
         assert!(
             travel > 0.3 * seconds && travel > 1.0,
