@@ -1,4 +1,5 @@
-//! Builds the shipped impostor cohort and universal background model from `data/cmu`:
+//! Builds the shipped impostor cohort (every person) and universal background model (everyone but
+//! the four people the walk-through and tests enroll) from `data/cmu`:
 //! `cargo run --example build_cohort` writes `data/cohort/cohort.bin.gz` and `data/cohort/ubm.json.gz`.
 
 use anyhow::{Context, Result, ensure};
@@ -11,6 +12,11 @@ use std::path::PathBuf;
 
 /// Hidden states of the background model (twice a person's: it covers many gaits).
 const UBM_STATES: usize = 8;
+
+/// People left out of the background model: the four the README walk-through and the tests
+/// enroll. A background must not hold the people it is compared with (a deployment's enrolled
+/// people are never in it); the Z-norm cohort keeps everyone and leaves out a model's own person.
+const NOT_IN_BACKGROUND: [&str; 4] = ["07", "16", "35", "39"];
 
 fn main() -> Result<()> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -56,13 +62,19 @@ fn main() -> Result<()> {
         n_states: UBM_STATES,
         ..TrainConfig::default()
     };
-    let names = back.walks.iter().map(|w| w.name.clone()).collect();
-    let raw: Vec<_> = back.walks.iter().map(|w| w.raw.clone()).collect();
+    let background = back.without(&NOT_IN_BACKGROUND);
+    let names = background.walks.iter().map(|w| w.name.clone()).collect();
+    let raw: Vec<_> = background.walks.iter().map(|w| w.raw.clone()).collect();
     let ubm = train_from_features("ubm", layout, names, &raw, &config)?;
     let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
     encoder.write_all(ubm.to_json().as_bytes())?;
     let gzip = encoder.finish()?;
     std::fs::write(out.join("ubm.json.gz"), &gzip)?;
-    println!("ubm: {UBM_STATES} states, {} bytes", gzip.len());
+    println!(
+        "ubm: {UBM_STATES} states, {} windows of {}, {} bytes",
+        background.walks.len(),
+        background.people().join(" "),
+        gzip.len()
+    );
     Ok(())
 }

@@ -257,8 +257,10 @@ pub fn calibrate(model: &mut SubjectModel) {
     }
 }
 
-/// The universal background model shipped with the project: one HMM trained on every window of
-/// the shipped cohort (`data/cohort/ubm.json.gz`).
+/// The universal background model shipped with the project: one 8-state HMM trained on the
+/// shipped cohort's windows of everyone but 07, 16, 35 and 39, the people the walk-through and
+/// the tests enroll (`data/cohort/ubm.json.gz`): a background must not hold the people it is
+/// compared with, as a deployment's enrolled people are never in it.
 pub fn shipped_ubm() -> Option<&'static SubjectModel> {
     static UBM: OnceLock<Option<SubjectModel>> = OnceLock::new();
     UBM.get_or_init(|| {
