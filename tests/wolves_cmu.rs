@@ -4,8 +4,6 @@
 //! path deciding as the exact one. Every probe is scored against a background model and cohort
 //! without its own person (leave-person-out), so nothing of the probe's person helps reject it.
 
-#[path = "support/bundles.rs"]
-mod bundles;
 mod common;
 
 use gaitkeeper::model::{
@@ -289,7 +287,7 @@ fn normalisation_statistics_survive_json_compact_and_checks() {
 
 #[tokio::test]
 async fn normalisation_statistics_survive_a_bundle() {
-    use gaitkeeper::service::{Bundle, Service, ServiceConfig};
+    use gaitkeeper::service::{BUNDLE_FORMAT, Bundle, Service, ServiceConfig};
     const KEY: &str =
         "gk_testadmin_0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
     let dir = std::env::temp_dir().join(format!("gk-wolves-bundle-{}", std::process::id()));
@@ -303,9 +301,24 @@ async fn normalisation_statistics_survive_a_bundle() {
     model.subject = "s-07".into();
     let stats = model.cohort.clone().expect("stats");
     let value: serde_json::Value = serde_json::from_str(&model.to_json()).expect("json");
-    let bundle: Bundle =
-        serde_json::from_value(bundles::unsigned(&bundles::payload("s-07", &value)))
-            .expect("bundle");
+    let payload = serde_json::json!({
+        "subject": {"id": "s-07", "display_name": "Subject 07", "consent_ref": "c-1",
+            "retain_until": null},
+        "active_version": 1,
+        "skeleton_asf": std::fs::read_to_string(common::asf_path("07")).expect("asf"),
+        "models": [{"version": 1, "created_at": 1_760_000_000_000_i64, "pipeline": "test",
+            "sample_ids": [], "model": value}],
+    })
+    .to_string();
+    let bundle = Bundle {
+        format: BUNDLE_FORMAT.to_string(),
+        checksum: format!(
+            "sha256:{:x}",
+            <sha2::Sha256 as sha2::Digest>::digest(payload.as_bytes())
+        ),
+        signature: None,
+        payload,
+    };
     service
         .import_bundle(&who, bundle, true, None)
         .await
