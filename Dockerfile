@@ -11,6 +11,8 @@ COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY migrations ./migrations
 COPY web ./web
+# The impostor cohort and background model are compiled into the binary.
+COPY data/cohort ./data/cohort
 COPY benches ./benches
 RUN cargo build --release --locked --bin gaitkeeper
 
