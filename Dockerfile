@@ -4,8 +4,8 @@
 # The data folder is made private to the service's user (0700, files 0600).
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
-# Exactly what the build reads: the manifest and lock, the sources, the migrations and the web
-# console (both embedded in the binary), and the benches the manifest names. `.ci/docker-context`
+# Exactly what the build reads: the manifest and lock, the sources, the migrations, the web
+# console and the impostor cohort (all embedded in the binary), and the benches the manifest names. `.ci/docker-context`
 # checks in CI that these files suffice.
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
