@@ -5,12 +5,17 @@
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
 # Exactly what the build reads: the manifest and lock, the sources, the migrations and the web
-# console (both embedded in the binary), and the benches the manifest names. `.ci/docker-context`
+# console (both embedded in the binary), the background walks embedded for the enrollment checks,
+# and the benches the manifest names. `.ci/docker-context`
 # checks in CI that these files suffice.
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY migrations ./migrations
 COPY web ./web
+COPY data/cmu/subjects/02 ./data/cmu/subjects/02
+COPY data/cmu/subjects/05 ./data/cmu/subjects/05
+COPY data/cmu/subjects/06 ./data/cmu/subjects/06
+COPY data/cmu/subjects/10 ./data/cmu/subjects/10
 COPY benches ./benches
 RUN cargo build --release --locked --bin gaitkeeper
 

@@ -6,7 +6,10 @@ use anyhow::{Context, Result, ensure};
 use clap::Args;
 use gaitkeeper::features::{FeatureLayout, Scaling};
 use gaitkeeper::hmm::{CovarianceKind, InitMethod, Topology};
-use gaitkeeper::model::{TrainConfig, TrainingWalk, train_from_features, train_subject};
+use gaitkeeper::model::{
+    SampleReport, TrainConfig, TrainingWalk, check_enrollment, shipped_background,
+    train_from_features, train_subject,
+};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -64,6 +67,10 @@ pub struct TrainArgs {
     /// Weigh each joint angle by its spread over the training walks (diag or spherical only).
     #[arg(long)]
     joint_weighting: bool,
+    /// Train on whole walks, turns, stops and other steps included (default: the steady forward
+    /// walking of each walk only).
+    #[arg(long)]
+    whole_walks: bool,
     /// Print the fit report as JSON.
     #[arg(long)]
     json: bool,
@@ -85,6 +92,7 @@ impl TrainArgs {
             scaling: self.scaling,
             pca_components: self.pca,
             joint_weighting: self.joint_weighting,
+            steady_walking: !self.whole_walks,
             ..TrainConfig::default()
         }
     }
@@ -120,8 +128,18 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 motion,
             })
             .collect();
-        train_subject(&subject, &walks, &config)?
+        let mut model = train_subject(&subject, &walks, &config)?;
+        check_enrollment(&mut model, &walks, shipped_background())?;
+        model.validate()?;
+        model
     };
+    let warnings = model
+        .enrollment
+        .as_ref()
+        .map_or(&[][..], |e| e.warnings.as_slice());
+    for warning in warnings {
+        eprintln!("warning: {}", warning.message);
+    }
     std::fs::write(&args.out, model.to_json())
         .with_context(|| format!("writing {}", args.out.display()))?;
     let report = &model.fit_report;
@@ -133,6 +151,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 json!(super::score::subject_id(&model, &args.out)),
             );
             object.insert("model".into(), json!(args.out.display().to_string()));
+            if let Some(enrollment) = &model.enrollment {
+                object.insert("enrollment".into(), json!(enrollment.samples));
+                if !warnings.is_empty() {
+                    object.insert("warnings".into(), json!(warnings));
+                }
+            }
         }
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
@@ -151,6 +175,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             report.elapsed_ms,
             args.out.display()
         );
+        for sample in model.enrollment.iter().flat_map(|e| &e.samples) {
+            if !sample.dropped.is_empty() {
+                println!("  {}", describe_sample(sample));
+            }
+        }
     }
     Ok(())
 }
@@ -166,4 +195,32 @@ pub fn walk_name(path: &std::path::Path) -> String {
         .or_else(|| name.strip_suffix(".AMC"))
         .unwrap_or(name)
         .to_string()
+}
+
+/// One line on what enrollment kept of a sample, frame ranges end-exclusive: `09_12: kept 518 of
+/// 1918 frames (4.3 s: 0..324, 640..834); dropped 6.0 s walking backward, ...`.
+fn describe_sample(sample: &SampleReport) -> String {
+    let ranges: Vec<String> = sample
+        .kept
+        .iter()
+        .map(|r| format!("{}..{}", r.start, r.end))
+        .collect();
+    let rate = if sample.kept_s + sample.dropped_s > 0.0 {
+        sample.frames as f64 / (sample.kept_s + sample.dropped_s)
+    } else {
+        gaitkeeper::mocap::CMU_FRAME_RATE_HZ
+    };
+    format!(
+        "{}: kept {} of {} frames ({:.1} s: {}); dropped {}",
+        sample.name,
+        sample.kept_frames(),
+        sample.frames,
+        sample.kept_s,
+        if ranges.is_empty() {
+            "none".into()
+        } else {
+            ranges.join(", ")
+        },
+        gaitkeeper::model::dropped_summary(sample, rate)
+    )
 }

@@ -33,5 +33,6 @@ pub use joint_range::{JointRanges, soft_clamp};
 pub use paper::feature_indices;
 pub use phase::{FourierSeries, monotone_phase};
 pub use picture::{FigureRow, stick_figures_svg};
+pub use root::heading;
 pub use style::{GaitStyle, PaperRoot, ROOT_CHANNELS, StyleWalk, paper_state_frames, state_order};
 pub use style_bounds::{MAX_STATE_FRAMES, MAX_STATE_SECONDS};

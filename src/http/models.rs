@@ -36,10 +36,28 @@ struct ModelView {
     /// The EM fit report.
     #[schema(value_type = Object)]
     fit_report: serde_json::Value,
+    /// What enrollment modelled and found: `frame_rate_hz`; `steady_walking_only`; `samples`,
+    /// per sample its `name` (sample id), `frames`, `kept` ranges and `dropped` ranges with a
+    /// `reason` (`standing`, `backward`, `sideways`, `turning`, `irregular`, `short_stretch`),
+    /// frames `start` to `end` (exclusive, 0-based), `kept_s` and `dropped_s`; and `warnings`
+    /// (`code`: `broad_model`, `walk_mismatch` or `little_steady_walking`; `message`; the
+    /// `sample` concerned, if one). Absent for versions trained before reports existed.
+    #[schema(value_type = Option<Object>)]
+    enrollment: Option<serde_json::Value>,
+}
+
+/// The enrollment report stored in a model version, if it has one.
+pub(super) fn enrollment_of(row: &ModelRow) -> Option<serde_json::Value> {
+    let mut model: serde_json::Value = serde_json::from_str(&row.model_json).ok()?;
+    match model.get_mut("enrollment")?.take() {
+        serde_json::Value::Null => None,
+        report => Some(report),
+    }
 }
 
 fn model_view(row: ModelRow, active: Option<i64>) -> ModelView {
     ModelView {
+        enrollment: enrollment_of(&row),
         active: active == Some(row.version),
         subject_id: row.subject_id,
         version: row.version,

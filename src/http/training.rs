@@ -39,6 +39,11 @@ struct JobView {
     model_version: Option<i64>,
     /// Why it failed.
     error: Option<String>,
+    /// On success, the enrollment warnings of the version produced (`code`: `broad_model`,
+    /// `walk_mismatch` or `little_steady_walking`; `message`; the `sample` concerned, if one);
+    /// the version's `enrollment` holds the whole report.
+    #[schema(value_type = Vec<Object>)]
+    warnings: Vec<serde_json::Value>,
 }
 
 impl From<JobRow> for JobView {
@@ -52,6 +57,7 @@ impl From<JobRow> for JobView {
             updated_at: rfc3339(job.updated_at),
             model_version: job.model_version,
             error: job.error,
+            warnings: Vec::new(),
         }
     }
 }
@@ -110,5 +116,18 @@ async fn get_job(
     Auth(who): Auth,
     Path(job_id): Path<String>,
 ) -> ApiResult<Json<JobView>> {
-    Ok(Json(state.service.job(&who, &job_id).await?.into()))
+    let job = state.service.job(&who, &job_id).await?;
+    let produced = job.model_version.map(|v| (job.subject_id.clone(), v));
+    let mut view = JobView::from(job);
+    if let Some((subject_id, version)) = produced
+        && let Ok((_, row)) = state.service.model(&who, &subject_id, version).await
+    {
+        view.warnings = super::models::enrollment_of(&row)
+            .and_then(|mut report| match report.get_mut("warnings")?.take() {
+                serde_json::Value::Array(warnings) => Some(warnings),
+                _ => None,
+            })
+            .unwrap_or_default();
+    }
+    Ok(Json(view))
 }

@@ -39,6 +39,11 @@ pub struct TrainConfig {
     /// spherical covariance only. Default off.
     #[serde(default)]
     pub joint_weighting: bool,
+    /// Train on the steady walking of each walk only (turns, stops, backward and sideways steps
+    /// dropped, as [`find_steady_walking`](super::find_steady_walking) finds them). Default on
+    /// (off for the paper's settings and in model files written before it existed).
+    #[serde(default)]
+    pub steady_walking: bool,
 }
 
 impl Default for TrainConfig {
@@ -57,6 +62,7 @@ impl Default for TrainConfig {
             variance_floor: 0.01,
             pca_components: None,
             joint_weighting: false,
+            steady_walking: true,
         }
     }
 }
@@ -69,6 +75,7 @@ impl TrainConfig {
             init: InitMethod::Paper,
             restarts: 1,
             scaling: Scaling::Global,
+            steady_walking: false,
             ..TrainConfig::default()
         }
     }

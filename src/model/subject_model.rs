@@ -1,6 +1,7 @@
 //! The persisted model of one subject: feature layout, normalisation, HMM and how it was trained.
 
 use super::config::TrainConfig;
+use super::enrollment::EnrollmentReport;
 use super::error::ModelError;
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
 use crate::generation::{GaitStyle, GenerationInput};
@@ -65,6 +66,10 @@ pub struct SubjectModel {
     /// Why no style could be learnt, when it could not.
     #[serde(default)]
     pub style_error: Option<String>,
+    /// What enrollment modelled of each sample and what it found; `None` for models trained on
+    /// plain feature matrices or written before enrollment reports existed.
+    #[serde(default)]
+    pub enrollment: Option<EnrollmentReport>,
 }
 
 /// A walk's likelihood under one model, on the raw joint-angle scale.
@@ -144,6 +149,22 @@ impl SubjectModel {
             .zip(residual)
             .map(|(value, residual)| value + residual + jacobian)
             .collect())
+    }
+
+    /// The median per-frame log-likelihood of one training walk given as its stretches.
+    pub(super) fn training_frame_median(&self, pieces: &[DMatrix<f64>]) -> Result<f64, ModelError> {
+        let mut values = Vec::new();
+        for x in pieces {
+            values.extend(self.frame_log_likelihoods(x)?);
+        }
+        Ok(median(values))
+    }
+
+    /// The frame rate of the walks the model was trained on (CMU's 120 Hz when not recorded).
+    pub fn frame_rate_hz(&self) -> f64 {
+        self.enrollment
+            .as_ref()
+            .map_or(crate::mocap::CMU_FRAME_RATE_HZ, |e| e.frame_rate_hz)
     }
 
     /// Scores raw features (rows = frames in this model's layout).

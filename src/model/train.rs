@@ -1,10 +1,9 @@
 //! Training a subject model from walks: features, normalisation, HMM fit.
 
 use super::config::TrainConfig;
+use super::enrollment_plan::{plan_enrollment, training_pieces};
 use super::error::ModelError;
-use super::subject_model::{
-    Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary, median,
-};
+use super::subject_model::{Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary};
 use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
 use crate::generation::{GaitStyle, StyleWalk};
 use crate::hmm::{CovarianceKind, fit_with_progress};
@@ -22,23 +21,31 @@ pub struct TrainingWalk<'a> {
     pub motion: &'a Motion,
 }
 
+/// The joint-angle layout of the first walk, checked to be every walk's.
+fn training_layout(walks: &[TrainingWalk<'_>]) -> Result<FeatureLayout, ModelError> {
+    let first = walks.first().ok_or(ModelError::NoWalks)?;
+    let layout = FeatureLayout::joint_angles(first.skeleton);
+    for walk in walks {
+        let own = FeatureLayout::joint_angles(walk.skeleton);
+        if own != layout {
+            let (missing, extra) = layout.difference(&own);
+            return Err(ModelError::Features {
+                walk: walk.name.to_string(),
+                source: crate::features::FeatureError::LayoutMismatch { missing, extra },
+            });
+        }
+    }
+    Ok(layout)
+}
+
 /// Raw joint-angle features of every walk, all in the first walk's layout.
 pub fn training_features(
     walks: &[TrainingWalk<'_>],
 ) -> Result<(FeatureLayout, Vec<DMatrix<f64>>), ModelError> {
-    let first = walks.first().ok_or(ModelError::NoWalks)?;
-    let layout = FeatureLayout::joint_angles(first.skeleton);
+    let layout = training_layout(walks)?;
     let features = walks
         .iter()
         .map(|walk| {
-            let own = FeatureLayout::joint_angles(walk.skeleton);
-            if own != layout {
-                let (missing, extra) = layout.difference(&own);
-                return Err(ModelError::Features {
-                    walk: walk.name.to_string(),
-                    source: crate::features::FeatureError::LayoutMismatch { missing, extra },
-                });
-            }
             extract_features(walk.motion, &layout).map_err(|source| ModelError::Features {
                 walk: walk.name.to_string(),
                 source,
@@ -56,18 +63,31 @@ pub fn train_from_features(
     raw: &[DMatrix<f64>],
     config: &TrainConfig,
 ) -> Result<SubjectModel, ModelError> {
-    fit_features(subject, layout, names, raw, config, &|_| {})
+    let walks: Vec<(String, Vec<DMatrix<f64>>)> = names
+        .into_iter()
+        .zip(raw)
+        .map(|(name, x)| (name, vec![x.clone()]))
+        .collect();
+    let model = fit_features(subject, layout, &walks, config, &|_| {})?;
+    // What is stored must pass the checks every model read back will face.
+    model.validate()?;
+    Ok(model)
 }
 
-/// [`train_from_features`], reporting the HMM fit's progress (0 to 1).
-fn fit_features(
+/// Fits a model to training walks, each given as its stretches' raw features (one HMM sequence
+/// per stretch), reporting the HMM fit's progress (0 to 1).
+pub(super) fn fit_features(
     subject: &str,
     layout: FeatureLayout,
-    names: Vec<String>,
-    raw: &[DMatrix<f64>],
+    walks: &[(String, Vec<DMatrix<f64>>)],
     config: &TrainConfig,
     progress: &dyn Fn(f64),
 ) -> Result<SubjectModel, ModelError> {
+    let names: Vec<String> = walks.iter().map(|(name, _)| name.clone()).collect();
+    let raw: Vec<DMatrix<f64>> = walks
+        .iter()
+        .flat_map(|(_, pieces)| pieces.iter().cloned())
+        .collect();
     if raw.is_empty() {
         return Err(ModelError::NoWalks);
     }
@@ -139,21 +159,23 @@ fn fit_features(
         },
         training: TrainingSummary {
             walks: names,
-            frames: raw.iter().map(DMatrix::nrows).collect(),
+            frames: walks
+                .iter()
+                .map(|(_, pieces)| pieces.iter().map(DMatrix::nrows).sum())
+                .collect(),
         },
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
+        enrollment: None,
     };
-    let medians = raw
+    let medians = walks
         .iter()
-        .map(|x| model.frame_log_likelihoods(x).map(median))
+        .map(|(_, pieces)| model.training_frame_median(pieces))
         .collect::<Result<Vec<f64>, _>>()?;
     model.calibration = Calibration {
         reference: medians.iter().sum::<f64>() / medians.len() as f64,
         training_frame_median: medians,
     };
-    // What is stored must pass the checks every model read back will face.
-    model.validate()?;
     Ok(model)
 }
 
@@ -167,27 +189,50 @@ pub fn train_subject(
 }
 
 /// [`train_subject`], reporting the fraction done (0 to 1, rising): features, the HMM fit (most
-/// of the time), then the generation style.
+/// of the time), then the generation style. With [`TrainConfig::steady_walking`] the model
+/// covers each walk's steady walking only; the model's [`EnrollmentReport`] says what was kept.
 pub fn train_subject_with_progress(
     subject: &str,
     walks: &[TrainingWalk<'_>],
     config: &TrainConfig,
     progress: &dyn Fn(f64),
 ) -> Result<SubjectModel, ModelError> {
-    let (layout, raw) = training_features(walks)?;
+    let layout = training_layout(walks)?;
+    let enrollment = plan_enrollment(walks, config);
+    let pieces = training_pieces(walks, &enrollment)?;
+    let features = pieces
+        .iter()
+        .map(|(walk, motion)| {
+            extract_features(motion, &layout).map_err(|source| ModelError::Features {
+                walk: walks[*walk].name.to_string(),
+                source,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut grouped: Vec<(String, Vec<DMatrix<f64>>)> = Vec::new();
+    let mut owner: Option<usize> = None;
+    for ((walk, _), x) in pieces.iter().zip(&features) {
+        if owner != Some(*walk) {
+            grouped.push((walks[*walk].name.to_string(), Vec::new()));
+            owner = Some(*walk);
+        }
+        if let Some((_, group)) = grouped.last_mut() {
+            group.push(x.clone());
+        }
+    }
     progress(0.05);
-    let names = walks.iter().map(|w| w.name.to_string()).collect();
-    let mut model = fit_features(subject, layout, names, &raw, config, &|p| {
+    let mut model = fit_features(subject, layout, &grouped, config, &|p| {
         progress(0.05 + 0.85 * p)
     })?;
+    model.enrollment = Some(enrollment);
     progress(0.9);
     let learnt = if model.projection.is_some() {
         Err("generation needs joint-angle features, not PCA components".to_string())
     } else {
-        let style_walks: Vec<StyleWalk<'_>> = walks
+        let style_walks: Vec<StyleWalk<'_>> = pieces
             .iter()
-            .zip(&raw)
-            .map(|(walk, x)| (walk.skeleton, walk.motion, x))
+            .zip(&features)
+            .map(|((walk, motion), x)| (walks[*walk].skeleton, motion.as_ref(), x))
             .collect();
         GaitStyle::learn(
             &model.hmm,
@@ -205,6 +250,8 @@ pub fn train_subject_with_progress(
         Ok(style) => (Some(style), None),
         Err(reason) => (None, Some(reason)),
     };
+    // What is stored must pass the checks every model read back will face.
+    model.validate()?;
     progress(1.0);
     Ok(model)
 }

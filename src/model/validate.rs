@@ -372,8 +372,27 @@ impl SubjectModel {
             }
         }
         let report = &self.fit_report;
-        if report.n_sequences != t.walks.len() || report.n_frames != t.frames.iter().sum::<usize>()
-        {
+        let sequences = match &self.enrollment {
+            Some(enrollment) => {
+                enrollment.validate()?;
+                let contributing = enrollment
+                    .samples
+                    .iter()
+                    .filter(|s| !s.kept.is_empty())
+                    .count();
+                if contributing != t.walks.len()
+                    || enrollment.kept_frames() != t.frames.iter().sum::<usize>()
+                {
+                    return Err(bad(
+                        "enrollment",
+                        "its kept frames differ from the training walks",
+                    ));
+                }
+                enrollment.kept_ranges()
+            }
+            None => t.walks.len(),
+        };
+        if report.n_sequences != sequences || report.n_frames != t.frames.iter().sum::<usize>() {
             return Err(bad(
                 "fit_report",
                 "its sequence and frame counts differ from the training walks",

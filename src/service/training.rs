@@ -5,7 +5,10 @@ use super::error::ServiceError;
 use super::time::{now_ms, random_hex};
 use super::walks;
 use super::{Principal, Scope, Service};
-use crate::model::{MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, train_subject_with_progress};
+use crate::model::{
+    MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, check_enrollment, shipped_background,
+    train_subject_with_progress,
+};
 use crate::store::{JobRow, ModelRow, StoreError};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -291,8 +294,14 @@ impl Service {
                     .collect();
                 let progress =
                     |p: f64| reported.store((0.1 + 0.85 * p).to_bits(), Ordering::Relaxed);
-                train_subject_with_progress(&subject_id, &training, &config, &progress)
-                    .map_err(|e| ServiceError::invalid("samples", e.to_string()))
+                let invalid =
+                    |e: crate::model::ModelError| ServiceError::invalid("samples", e.to_string());
+                let mut model =
+                    train_subject_with_progress(&subject_id, &training, &config, &progress)
+                        .map_err(invalid)?;
+                check_enrollment(&mut model, &training, shipped_background()).map_err(invalid)?;
+                model.validate().map_err(invalid)?;
+                Ok(model)
             })
             .await;
         reporter.abort();
