@@ -1430,6 +1430,7 @@ components:
       - progress
       - created_at
       - updated_at
+      - warnings
       properties:
         created_at:
           type: string
@@ -1459,6 +1460,14 @@ components:
         updated_at:
           type: string
           format: date-time
+        warnings:
+          type: array
+          items:
+            type: object
+          description: |-
+            On success, the enrollment warnings of the version produced (`code`: `broad_model`,
+            `walk_mismatch` or `little_steady_walking`; `message`; the `sample` concerned, if one);
+            the version's `enrollment` holds the whole report.
     KeyCreated:
       allOf:
       - $ref: '#/components/schemas/KeyView'
@@ -1544,6 +1553,17 @@ components:
         created_at:
           type: string
           format: date-time
+        enrollment:
+          type:
+          - object
+          - 'null'
+          description: |-
+            What enrollment modelled and found: `frame_rate_hz`; `steady_walking_only`; `samples`,
+            per sample its `name` (sample id), `frames`, `kept` ranges and `dropped` ranges with a
+            `reason` (`standing`, `backward`, `sideways`, `turning`, `irregular`, `short_stretch`),
+            frames `start` to `end` (exclusive, 0-based), `kept_s` and `dropped_s`; and `warnings`
+            (`code`: `broad_model`, `walk_mismatch` or `little_steady_walking`; `message`; the
+            `sample` concerned, if one). Absent for versions trained before reports existed.
         fit_report:
           type: object
           description: The EM fit report.
