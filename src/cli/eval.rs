@@ -28,6 +28,9 @@ pub struct EvalArgs {
     /// Skip the open-set rotations.
     #[arg(long)]
     no_open_set: bool,
+    /// Skip the probe-conditions protocol (short windows, 30 and 60 Hz, frozen joints).
+    #[arg(long)]
+    no_probe_conditions: bool,
 }
 
 /// Runs `eval`.
@@ -40,6 +43,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             .splits
             .unwrap_or(if args.quick { 5 } else { usize::MAX }),
         open_set: !args.no_open_set,
+        probe_conditions: !args.no_probe_conditions,
     };
     let bar = ProgressBar::new(1);
     bar.set_style(

@@ -5,7 +5,9 @@ use super::score::{load_model, subject_id};
 use anyhow::{Context, Result, ensure};
 use clap::Args;
 use gaitkeeper::model::SubjectModel;
-use gaitkeeper::recognition::{DEFAULT_THRESHOLD, IdentifyOptions, QualityOptions, identify};
+use gaitkeeper::recognition::{
+    DEFAULT_THRESHOLD, IdentifyOptions, QualityOptions, gallery_rate_hz, identify, probe_at_rate,
+};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `identify`.
@@ -73,6 +75,8 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
         },
     };
     let refs: Vec<&SubjectModel> = gallery.iter().collect();
+    // The models count frames at their training rate: a probe of another rate is resampled.
+    let motion = probe_at_rate(&motion, gallery_rate_hz(&refs))?;
     let result = identify(&refs, &skeleton, &motion, &options)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);

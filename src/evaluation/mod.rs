@@ -2,6 +2,7 @@
 
 mod identification;
 mod manifest;
+mod probe_conditions;
 mod protocols;
 mod rates;
 mod report;
@@ -13,6 +14,10 @@ pub use identification::{
     ClosedSet, Confusion, OpenSet, OpenSetPoint, ProbeScores, closed_set, confusion, open_set_point,
 };
 pub use manifest::{Corpus, EnrolledSubject, Impostor, Manifest, Walk, combination, combinations};
+pub use probe_conditions::{
+    ConditionPoint, ProbeConditions, probe_conditions, probe_conditions_chart,
+    probe_conditions_markdown,
+};
 pub use protocols::{
     Comparison, Configuration, CrossValidation, EvalOptions, MainSplitResult, OpenSetResult,
     PAPER_PPCA_LATENT_DIMS, Progress, Report, cross_validation_splits, dtw_baseline, evaluate,

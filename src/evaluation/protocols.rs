@@ -200,6 +200,9 @@ pub struct Report {
     pub open_set: Option<OpenSetResult>,
     /// McNemar tests of our default against the others.
     pub comparisons: Vec<Comparison>,
+    /// Rank-1 of short, low-rate and damaged probes with our default.
+    #[serde(default)]
+    pub probe_conditions: Option<super::probe_conditions::ProbeConditions>,
 }
 
 /// What to run.
@@ -211,6 +214,8 @@ pub struct EvalOptions {
     pub max_splits: usize,
     /// Run the open-set rotations.
     pub open_set: bool,
+    /// Run the probe-conditions protocol (windows, frame rates, frozen joints).
+    pub probe_conditions: bool,
 }
 
 /// Progress callback: `(what, done, total)`.
@@ -273,6 +278,15 @@ pub fn evaluate(
     } else {
         None
     };
+    let probe_conditions = match (&ours[0].method, options.probe_conditions) {
+        (Method::Hmm { config, .. }, true) => {
+            progress("probe conditions", 0, 1);
+            Some(super::probe_conditions::probe_conditions(
+                manifest, corpus, config,
+            )?)
+        }
+        _ => None,
+    };
 
     let mut comparisons = Vec::new();
     if let Some(ours) = main_split_results.iter().find(|r| r.name == default_name) {
@@ -304,6 +318,7 @@ pub fn evaluate(
         cross_validation,
         open_set,
         comparisons,
+        probe_conditions,
     })
 }
 

@@ -17,6 +17,12 @@ pub fn write_report(report: &Report, dir: &Path) -> std::io::Result<()> {
     let json = serde_json::to_string_pretty(report).map_err(std::io::Error::other)?;
     std::fs::write(dir.join("report.json"), json)?;
     std::fs::write(dir.join("cmc.svg"), cmc_chart(report))?;
+    if let Some(conditions) = &report.probe_conditions {
+        std::fs::write(
+            dir.join("probe_conditions.svg"),
+            super::probe_conditions::probe_conditions_chart(conditions),
+        )?;
+    }
     if let Some(svg) = det_chart(report) {
         std::fs::write(dir.join("det.svg"), svg)?;
     }
@@ -206,6 +212,11 @@ pub fn markdown(report: &Report) -> String {
                 c.mcnemar.p_value
             );
         }
+    }
+    if let Some(conditions) = &report.probe_conditions {
+        out.push_str(&super::probe_conditions::probe_conditions_markdown(
+            conditions,
+        ));
     }
     let _ = writeln!(
         out,

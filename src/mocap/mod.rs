@@ -12,6 +12,7 @@ mod lines;
 mod motion;
 mod options;
 mod positions_json;
+mod resample;
 mod rotation;
 mod skeleton;
 
@@ -25,6 +26,7 @@ pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
 pub use options::ReadOptions;
 pub use positions_json::{PositionsDocument, PositionsFormat, PositionsWriter, write_positions};
+pub use resample::{MAX_RESAMPLED_FRAMES, ResampleError, resample};
 pub use rotation::{axis_rotation, euler_rotation};
 pub use skeleton::{
     AngleUnit, AxisOrder, Bone, CMU_METRES_PER_UNIT, Dof, Root, Segment, Skeleton, Units,

@@ -6,6 +6,7 @@ mod enrollment;
 mod enrollment_checks;
 mod enrollment_plan;
 mod error;
+mod frozen_channels;
 mod steady_walking;
 mod subject_model;
 mod train;
@@ -25,6 +26,7 @@ pub use enrollment_plan::{
     MIN_STEADY_SAMPLE_S, MIN_STEADY_TOTAL_S, dropped_summary, plan_enrollment,
 };
 pub use error::ModelError;
+pub use frozen_channels::{FROZEN_RANGE_DEG, frozen_channels};
 pub use steady_walking::{
     GaitSignals, SteadyWalking, SteadyWalkingOptions, crop, find_steady_walking, gait_signals,
 };

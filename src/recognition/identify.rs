@@ -130,7 +130,7 @@ pub fn score_gallery(
                 Some(Err(error)) => return Err(error.clone()),
                 None => return Err(ModelError::NoWalks),
             };
-            let frames = model.frame_log_likelihoods(raw)?;
+            let frames = model.probe_log_likelihoods(raw)?;
             let count = frames.len().max(1) as f64;
             let log_likelihood: f64 = frames.iter().sum();
             Ok(Candidate {
