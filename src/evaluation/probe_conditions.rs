@@ -1,7 +1,8 @@
 //! Probes as deployments send them: short windows, lower frame rates, frozen joints. The gallery is
 //! the main split's (every enrolled subject trained on its training walks with the default
 //! settings); the probes are the unseen walks, cut, decimated or damaged, and identified on the
-//! same path as whole walks (resampled to the gallery's rate, frozen channels thawed).
+//! same path as whole walks (resampled to the gallery's rate, frozen channels thawed). Rank-1 and
+//! the share matched as the right subject at the default threshold are reported.
 
 use super::manifest::{Corpus, Manifest};
 use super::rates::Proportion;
@@ -9,7 +10,7 @@ use super::svg::{Axes, Series, line_chart};
 use crate::features::extract_features;
 use crate::mocap::Motion;
 use crate::model::{FrameRange, SubjectModel, TrainConfig, TrainingWalk, crop, train_subject};
-use crate::recognition::{gallery_rate_hz, probe_at_rate, score_gallery};
+use crate::recognition::{DEFAULT_THRESHOLD, gallery_rate_hz, probe_at_rate, score_gallery};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -36,6 +37,8 @@ pub struct ConditionPoint {
     pub value: f64,
     /// Probes identified as their own subject at rank 1.
     pub rank1: Proportion,
+    /// Probes matched as their own subject at the default threshold (rank 1 and accepted).
+    pub accepted: Proportion,
 }
 
 /// Rank-1 against probe length, frame rate and frozen joints.
@@ -53,7 +56,7 @@ pub struct ProbeConditions {
     pub rates: Vec<ConditionPoint>,
     /// Whole walks at 30 Hz scored as if they were at the gallery's rate (what resampling fixes).
     pub rate_30_hz_not_resampled: ConditionPoint,
-    /// Whole walks with joints frozen at their first pose (random joints, seeded).
+    /// Whole walks with joints frozen at their first pose (random joints that move, seeded).
     pub frozen: Vec<ConditionPoint>,
     /// The same with the frozen joints' channels written as zeros (a lost marker).
     pub zeroed: Vec<ConditionPoint>,
@@ -104,6 +107,17 @@ fn windows(motion: &Motion, length_s: f64) -> Vec<Motion> {
         .collect()
 }
 
+/// Whether channel `c` of `motion` spans more than a degree (or radian): a joint that moves.
+fn moves(motion: &Motion, c: usize) -> bool {
+    let (lo, hi) = motion
+        .iter_frames()
+        .map(|frame| frame[c])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    hi - lo > 1.0
+}
+
 /// The motion with the rotation channels of `joints` (segment indices) held at their first
 /// frame's values, or at zero.
 fn freeze(motion: &Motion, joints: &[usize], zero: bool) -> Option<Motion> {
@@ -132,26 +146,36 @@ fn freeze(motion: &Motion, joints: &[usize], zero: bool) -> Option<Motion> {
     Some(out)
 }
 
-/// Rank-1 of probes against the gallery on the identification path.
-fn rank1(gallery: &[&SubjectModel], probes: &[Probe]) -> Result<Proportion, String> {
+/// Rank-1 and acceptance counts from each probe's best `(score, subject)`.
+fn tally(best: &[(bool, bool)]) -> (Proportion, Proportion) {
+    let count = |f: &dyn Fn(&(bool, bool)) -> bool| best.iter().filter(|b| f(b)).count();
+    (
+        Proportion::new(count(&|b| b.0), best.len()),
+        Proportion::new(count(&|b| b.0 && b.1), best.len()),
+    )
+}
+
+type Rates = (Proportion, Proportion);
+
+/// Rank-1 and acceptance of probes against the gallery on the identification path.
+fn rank1(gallery: &[&SubjectModel], probes: &[Probe]) -> Result<Rates, String> {
     let rate = gallery_rate_hz(gallery);
-    let right = probes
+    let best = probes
         .par_iter()
         .map(|probe| {
             let motion = probe_at_rate(&probe.motion, rate).map_err(|e| e.to_string())?;
             let candidates = score_gallery(gallery, &motion).map_err(|e| e.to_string())?;
-            Ok(candidates.first().is_some_and(|c| c.subject == probe.truth))
+            Ok(candidates.first().map_or((false, false), |c| {
+                (c.subject == probe.truth, c.score >= DEFAULT_THRESHOLD)
+            }))
         })
-        .collect::<Result<Vec<bool>, String>>()?;
-    Ok(Proportion::new(
-        right.iter().filter(|&&r| r).count(),
-        right.len(),
-    ))
+        .collect::<Result<Vec<(bool, bool)>, String>>()?;
+    Ok(tally(&best))
 }
 
-/// Rank-1 scoring every channel as it is (no thawing of frozen channels).
-fn rank1_not_thawed(gallery: &[&SubjectModel], probes: &[Probe]) -> Result<Proportion, String> {
-    let right = probes
+/// Rank-1 and acceptance scoring every channel as it is (no thawing of frozen channels).
+fn rank1_not_thawed(gallery: &[&SubjectModel], probes: &[Probe]) -> Result<Rates, String> {
+    let best = probes
         .par_iter()
         .map(|probe| {
             let best = gallery
@@ -167,20 +191,20 @@ fn rank1_not_thawed(gallery: &[&SubjectModel], probes: &[Probe]) -> Result<Propo
                 .collect::<Result<Vec<(f64, String)>, String>>()?
                 .into_iter()
                 .max_by(|a, b| a.0.total_cmp(&b.0));
-            Ok(best.is_some_and(|(_, subject)| subject == probe.truth))
+            Ok(best.map_or((false, false), |(score, subject)| {
+                (subject == probe.truth, score >= DEFAULT_THRESHOLD)
+            }))
         })
-        .collect::<Result<Vec<bool>, String>>()?;
-    Ok(Proportion::new(
-        right.iter().filter(|&&r| r).count(),
-        right.len(),
-    ))
+        .collect::<Result<Vec<(bool, bool)>, String>>()?;
+    Ok(tally(&best))
 }
 
-fn point(condition: String, value: f64, rank1: Proportion) -> ConditionPoint {
+fn point(condition: String, value: f64, (rank1, accepted): Rates) -> ConditionPoint {
     ConditionPoint {
         condition,
         value,
         rank1,
+        accepted,
     }
 }
 
@@ -233,7 +257,11 @@ pub fn probe_conditions(
         windows: Vec::new(),
         windows_30_hz: Vec::new(),
         rates: Vec::new(),
-        rate_30_hz_not_resampled: point(String::new(), 30.0, Proportion::new(0, 0)),
+        rate_30_hz_not_resampled: point(
+            String::new(),
+            30.0,
+            (Proportion::new(0, 0), Proportion::new(0, 0)),
+        ),
         frozen: Vec::new(),
         zeroed: Vec::new(),
         frozen_not_thawed: Vec::new(),
@@ -282,7 +310,7 @@ pub fn probe_conditions(
                 .filter(|&j| {
                     let s = &m.layout.segments[j];
                     s.segment != crate::mocap::Segment::Root
-                        && s.dofs.iter().any(|d| d.is_rotation())
+                        && (0..s.dofs.len()).any(|i| moves(m, s.offset + i))
                 })
                 .collect();
             joints.shuffle(&mut ChaCha8Rng::seed_from_u64(SEED + index as u64));
@@ -362,11 +390,14 @@ pub fn probe_conditions_markdown(conditions: &ProbeConditions) -> String {
         "\n## Probes as deployments send them\n\nGallery: {} trained on the main split's \
          training walks; probes: the unseen walks, cut into windows every {WINDOW_HOP_S} s, \
          decimated from 120 Hz (and resampled back to the gallery's rate), or with random joints \
-         frozen at their first pose or zeroed (seed {SEED}). Rank 1 by normalised score.\n",
+         joints that move frozen at their first pose or zeroed (seed {SEED}). Rank 1 by normalised score.\n",
         conditions.gallery.join(", ")
     );
-    let _ = writeln!(out, "| probes | rank-1 | 95% interval |");
-    let _ = writeln!(out, "|---|---|---|");
+    let _ = writeln!(
+        out,
+        "| probes | rank-1 | 95% interval | matched at threshold {DEFAULT_THRESHOLD} |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|");
     let rows = std::iter::once(&conditions.whole)
         .chain(&conditions.windows)
         .chain(&conditions.windows_30_hz)
@@ -378,13 +409,16 @@ pub fn probe_conditions_markdown(conditions: &ProbeConditions) -> String {
     for p in rows {
         let _ = writeln!(
             out,
-            "| {} | {}/{} ({:.1}%) | {:.1}-{:.1}% |",
+            "| {} | {}/{} ({:.1}%) | {:.1}-{:.1}% | {}/{} ({:.1}%) |",
             p.condition,
             p.rank1.successes,
             p.rank1.trials,
             100.0 * p.rank1.rate,
             100.0 * p.rank1.low,
-            100.0 * p.rank1.high
+            100.0 * p.rank1.high,
+            p.accepted.successes,
+            p.accepted.trials,
+            100.0 * p.accepted.rate
         );
     }
     let _ = writeln!(out, "\nPicture: `probe_conditions.svg`.");
