@@ -389,8 +389,8 @@ pub fn probe_conditions_markdown(conditions: &ProbeConditions) -> String {
         out,
         "\n## Probes as deployments send them\n\nGallery: {} trained on the main split's \
          training walks; probes: the unseen walks, cut into windows every {WINDOW_HOP_S} s, \
-         decimated from 120 Hz (and resampled back to the gallery's rate), or with random joints \
-         joints that move frozen at their first pose or zeroed (seed {SEED}). Rank 1 by normalised score.\n",
+         decimated from 120 Hz (and resampled back to the gallery's rate), or with random \
+         moving joints frozen at their first pose or zeroed (seed {SEED}). Rank 1 by normalised score.\n",
         conditions.gallery.join(", ")
     );
     let _ = writeln!(
