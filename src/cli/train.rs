@@ -130,6 +130,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             .collect();
         let mut model = train_subject(&subject, &walks, &config)?;
         check_enrollment(&mut model, &walks, shipped_background())?;
+        gaitkeeper::recognition::calibrate(&mut model);
         model.validate()?;
         model
     };

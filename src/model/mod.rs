@@ -31,7 +31,8 @@ pub use steady_walking::{
     GaitSignals, SteadyWalking, SteadyWalkingOptions, crop, find_steady_walking, gait_signals,
 };
 pub use subject_model::{
-    Calibration, MODEL_FORMAT_VERSION, ModelScore, SubjectModel, TrainingSummary, median,
+    Calibration, CohortStats, MIN_COHORT_SD, MODEL_FORMAT_VERSION, ModelScore, SubjectModel,
+    TrainingSummary, median,
 };
 pub use train::{
     TrainingWalk, train_from_features, train_subject, train_subject_with_progress,

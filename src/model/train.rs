@@ -167,6 +167,7 @@ pub(super) fn fit_features(
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
         enrollment: None,
+        cohort: None,
     };
     let medians = walks
         .iter()

@@ -300,6 +300,7 @@ impl Service {
                     train_subject_with_progress(&subject_id, &training, &config, &progress)
                         .map_err(invalid)?;
                 check_enrollment(&mut model, &training, shipped_background()).map_err(invalid)?;
+                crate::recognition::calibrate(&mut model);
                 model.validate().map_err(invalid)?;
                 Ok(model)
             })
