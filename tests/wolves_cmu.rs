@@ -6,6 +6,7 @@
 
 #[path = "support/bundles.rs"]
 mod bundles;
+#[allow(clippy::duplicate_mod)]
 mod common;
 
 use gaitkeeper::model::{

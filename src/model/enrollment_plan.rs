@@ -41,7 +41,7 @@ pub fn dropped_summary(sample: &SampleReport, frame_rate_hz: f64) -> String {
         *by_reason.entry(dropped.reason.describe()).or_default() += dropped.range.len();
     }
     let mut parts: Vec<(&str, usize)> = by_reason.into_iter().collect();
-    parts.sort_by(|a, b| b.1.cmp(&a.1));
+    parts.sort_by_key(|part| std::cmp::Reverse(part.1));
     parts
         .iter()
         .map(|(what, frames)| format!("{:.1} s {what}", *frames as f64 / frame_rate_hz))
