@@ -206,7 +206,7 @@ pub fn score_exactly(
     let probe = &*probe;
     let ubm_frames = ubm.and_then(|ubm| {
         let raw = probe.computed(&ubm.layout)?.as_ref().ok()?;
-        Some((&ubm.layout, ubm.probe_log_likelihoods(raw).ok()?))
+        Some((&ubm.layout, ubm.frame_log_likelihoods(raw).ok()?))
     });
     let scored: Vec<Result<(Candidate, RawScore, &SubjectModel), ModelError>> = models
         .par_iter()
