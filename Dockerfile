@@ -4,15 +4,20 @@
 # The data folder is made private to the service's user (0700, files 0600).
 FROM rust:1.95-slim-bookworm AS build
 WORKDIR /src
-# Exactly what the build reads: the manifest and lock, the sources, the migrations, the web
-# console and the impostor cohort (all embedded in the binary), and the benches the manifest names. `.ci/docker-context`
+# Exactly what the build reads: the manifest and lock, the sources, the migrations and the web
+# console, the impostor cohort and the background walks (all embedded in the binary),
+# and the benches the manifest names. `.ci/docker-context`
 # checks in CI that these files suffice.
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
 COPY migrations ./migrations
 COPY web ./web
-# The impostor cohort and background model are compiled into the binary.
+# The impostor cohort, background model and background walks are compiled into the binary.
 COPY data/cohort ./data/cohort
+COPY data/cmu/subjects/02 ./data/cmu/subjects/02
+COPY data/cmu/subjects/05 ./data/cmu/subjects/05
+COPY data/cmu/subjects/06 ./data/cmu/subjects/06
+COPY data/cmu/subjects/10 ./data/cmu/subjects/10
 COPY benches ./benches
 RUN cargo build --release --locked --bin gaitkeeper
 

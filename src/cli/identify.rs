@@ -6,7 +6,8 @@ use anyhow::{Context, Result, ensure};
 use clap::Args;
 use gaitkeeper::model::SubjectModel;
 use gaitkeeper::recognition::{
-    IdentifyOptions, QualityOptions, ScoreNormalisation, calibrate, identify,
+    IdentifyOptions, QualityOptions, ScoreNormalisation, calibrate, gallery_rate_hz, identify,
+    probe_at_rate,
 };
 use std::path::{Path, PathBuf};
 
@@ -87,6 +88,8 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
         },
     };
     let refs: Vec<&SubjectModel> = gallery.iter().collect();
+    // The models count frames at their training rate: a probe of another rate is resampled.
+    let motion = probe_at_rate(&motion, gallery_rate_hz(&refs))?;
     let result = identify(&refs, &skeleton, &motion, &options)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
