@@ -1,5 +1,6 @@
-//! The web console over real HTTP: the page and assets with their headers, and
-//! `POST /v1/positions`, the joint positions the console's player draws.
+//! The web console over real HTTP: the page and assets with their headers, the joint positions
+//! the console's player draws (of an upload, and of a stored sample), and a walk a subject holds
+//! already being recognised instead of stored twice.
 
 #[path = "http_support.rs"]
 mod support;
@@ -129,6 +130,9 @@ async fn positions_of_an_upload_as_ndjson() {
     let body = problem(broken, 422, "invalid-upload").await;
     assert_eq!(body["line"], 5, "{body}");
     assert_eq!(body["field"], "amc", "{body}");
+    // The location travels in `field`, `line` and `column`, not again in the detail.
+    let detail = body["detail"].as_str().expect("detail");
+    assert_eq!(detail, "unknown bone `nosuchbone`", "{body}");
 
     let no_skeleton = http
         .post(server.url("/v1/positions"))
@@ -138,5 +142,132 @@ async fn positions_of_an_upload_as_ndjson() {
         .await
         .expect("send");
     problem(no_skeleton, 422, "invalid-request").await;
+    server.stop();
+}
+
+async fn upload(
+    server: &Server,
+    http: &reqwest::Client,
+    skeleton: Option<Vec<u8>>,
+    walks: Vec<(&str, Vec<u8>)>,
+) -> reqwest::Response {
+    http.post(server.url("/v1/subjects/07/samples"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(walk_form(
+            skeleton,
+            walks.into_iter().map(|(n, b)| (n.to_string(), b)).collect(),
+        ))
+        .send()
+        .await
+        .expect("upload")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_held_walk_is_reported_not_stored_twice_and_stored_walks_replay() {
+    let dir = temp_dir("duplicates");
+    let server = Server::start(Options::new(dir.join("db.sqlite")));
+    let http = client();
+    let created = http
+        .post(server.url("/v1/subjects"))
+        .bearer_auth(ADMIN_KEY)
+        .json(&serde_json::json!({"id": "07", "display_name": "Seven", "consent_ref": "c-7"}))
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(created.status(), 201);
+
+    let first = upload(
+        &server,
+        &http,
+        Some(asf("07")),
+        vec![("07_01.amc.gz", amc("07", "01"))],
+    )
+    .await;
+    assert_eq!(first.status(), 201);
+    let first: Value = first.json().await.expect("json");
+    let sample_id = first["samples"][0]["id"].as_str().expect("id").to_string();
+
+    // The same walk, now plain text with CRLF line endings: refused, naming the held sample.
+    let plain = amc_text("07", "01").replace('\n', "\r\n").into_bytes();
+    let again = upload(&server, &http, None, vec![("07_01.amc", plain)]).await;
+    let body = problem(again, 409, "duplicate-walk").await;
+    assert_eq!(body["code"], "duplicate-walk", "{body}");
+    assert!(
+        body["detail"]
+            .as_str()
+            .expect("detail")
+            .contains(&sample_id),
+        "{body}"
+    );
+
+    // With a new walk (and the new walk twice): one stored, the others listed as held.
+    let mixed = upload(
+        &server,
+        &http,
+        None,
+        vec![
+            ("07_01.amc.gz", amc("07", "01")),
+            ("07_02.amc.gz", amc("07", "02")),
+            ("07_02-copy.amc.gz", amc("07", "02")),
+        ],
+    )
+    .await;
+    assert_eq!(mixed.status(), 201);
+    let mixed: Value = mixed.json().await.expect("json");
+    assert_eq!(
+        mixed["samples"].as_array().expect("samples").len(),
+        1,
+        "{mixed}"
+    );
+    let rejected = mixed["rejected"].as_array().expect("rejected");
+    assert_eq!(rejected.len(), 2, "{mixed}");
+    assert!(
+        rejected
+            .iter()
+            .all(|r| r["problem"]["code"] == "duplicate-walk"),
+        "{mixed}"
+    );
+    let listed: Value = http
+        .get(server.url("/v1/subjects/07/samples"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("list")
+        .json()
+        .await
+        .expect("json");
+    assert_eq!(listed["samples"].as_array().expect("samples").len(), 2);
+
+    // A stored sample's positions: the same document as the upload's.
+    let stored = http
+        .get(server.url(&format!("/v1/subjects/07/samples/{sample_id}/positions")))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("positions");
+    assert_eq!(stored.status(), 200);
+    assert_eq!(header(&stored, "content-type"), "application/x-ndjson");
+    let stored = stored.text().await.expect("body");
+    let uploaded = http
+        .post(server.url("/v1/positions"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(walk_form(
+            Some(asf("07")),
+            vec![("07_01.amc.gz".into(), amc("07", "01"))],
+        ))
+        .send()
+        .await
+        .expect("upload positions")
+        .text()
+        .await
+        .expect("body");
+    assert_eq!(stored, uploaded);
+    let missing = http
+        .get(server.url("/v1/subjects/07/samples/nosuchsample/positions"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("missing");
+    problem(missing, 404, "not-found").await;
     server.stop();
 }

@@ -373,6 +373,12 @@ fn amc_cases() -> Vec<Case> {
     doc.set(line, "6");
     cases.push(amc_case("frame-gap", doc.bytes(), "frame-not-contiguous", line).column(1));
 
+    // A frame number spelt as a word: the complete frame before it makes a bone name unlikely.
+    let mut doc = base.clone();
+    let line = doc.frame(7);
+    doc.set(line, "seven");
+    cases.push(amc_case("frame-number-as-word", doc.bytes(), "unexpected", line).column(1));
+
     let mut doc = base.clone();
     let line = doc.frame(1);
     doc.set(line, "18446744073709551615");
@@ -1156,4 +1162,21 @@ fn an_asf_with_many_bones_parses_in_linear_time() {
     assert_eq!(skeleton.bones.len(), bones);
     assert_eq!(skeleton.topological_order[bones - 1], bones - 1);
     assert!(started.elapsed().as_secs() < 5, "{:?}", started.elapsed());
+}
+
+#[test]
+fn a_word_where_a_frame_number_belongs_says_what_was_expected() {
+    let skeleton = skeleton_07();
+    let mut doc = Doc::amc();
+    let line = doc.frame(4);
+    doc.set(line, "hundred");
+    let error = parse_amc(doc.bytes().as_slice(), &skeleton, &ReadOptions::default()).unwrap_err();
+    let text = error.to_string();
+    assert_eq!(error.line, line);
+    assert!(
+        text.contains("expected a frame number or a bone line") && text.contains("`hundred`"),
+        "{text}"
+    );
+    // The position is printed once.
+    assert_eq!(text.matches("line ").count(), 1, "{text}");
 }

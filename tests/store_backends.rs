@@ -102,6 +102,7 @@ async fn contract(url: &str) {
         created_at: 1_700_000_000_100,
         frames: 321,
         quality_json: "{\"ok\":true}".into(),
+        content_sha256: Some("ab".repeat(32)),
     };
     store
         .insert_sample(&sample, &asf, b"\x1f\x8b gz")

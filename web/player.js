@@ -1,8 +1,11 @@
 // The 3D player: skeletons as lines in perspective on a 2D canvas, a ground grid, an orbit camera
-// shared by every view, one clock for play/pause/scrub/speed, and foot contacts highlighted.
+// shared by every view, one clock for play/pause/scrub/speed, a head marker, and foot contacts
+// highlighted.
 
 const CONTACT_M = 0.05;
 const FOV = (50 * Math.PI) / 180;
+/** Radius of the head marker, metres. */
+const HEAD_M = 0.1;
 
 /** A walk being shown: joint positions per frame (metres, Y up), possibly still arriving. */
 export class Walk {
@@ -22,6 +25,7 @@ export class Walk {
       const leaves = this.joints.map((_, i) => i).filter((i) => !this.parents.includes(i));
       this.feet = { l: leaves, r: [] };
     }
+    this.head = this.joints.findIndex((n) => /^head$/i.test(n));
     this.side = this.joints.map((n) => (/^l[a-z]/.test(n) ? 'l' : /^r[a-z]/.test(n) && n !== 'root' ? 'r' : 'c'));
   }
 
@@ -51,7 +55,8 @@ function norm(a) { const l = Math.hypot(a[0], a[1], a[2]) || 1; return [a[0] / l
 /** An orbit camera: yaw and pitch around a target, at a distance. */
 export class Camera {
   constructor() { this.reset(); }
-  reset() { this.yaw = 0.9; this.pitch = 0.3; this.distance = 3.4; }
+  // At 2.6 m a standing figure fills about three quarters of the view's height.
+  reset() { this.yaw = 0.9; this.pitch = 0.2; this.distance = 2.6; }
   orbit(dYaw, dPitch) {
     this.yaw += dYaw;
     this.pitch = Math.max(-0.2, Math.min(1.45, this.pitch + dPitch));
@@ -164,6 +169,17 @@ class View {
         ctx.fill();
       }
     }
+    // The head: a round marker at the head joint, so the facing and the top are plain to see.
+    if (walk.head >= 0 && frame[walk.head]) {
+      const centre = project(frame[walk.head]);
+      const rim = project([frame[walk.head][0], frame[walk.head][1] + HEAD_M, frame[walk.head][2]]);
+      if (centre && rim) {
+        ctx.beginPath();
+        ctx.arc(centre[0], centre[1], Math.max(4, Math.hypot(rim[0] - centre[0], rim[1] - centre[1])), 0, 2 * Math.PI);
+        ctx.fillStyle = '#e8ecf2';
+        ctx.fill();
+      }
+    }
     ctx.fillStyle = '#c9d2de';
     ctx.font = `${Math.round(h / 22)}px system-ui, sans-serif`;
     const index = Math.floor(t * walk.fps) % walk.frames.length;
@@ -271,10 +287,11 @@ export class Player {
   caption(label) {
     const view = this.views.find((v) => v.label === label);
     const walk = view.walk;
-    const kind = label === 'gen' ? 'Generated' : 'Real';
+    const kind = label === 'gen' ? 'Generated walk' : 'Real walk';
     view.caption.textContent = walk
       ? `${kind}: ${walk.name} — ${walk.frames.length} frames at ${walk.fps} fps${walk.done ? '' : ', arriving'}`
       : `${kind}: none`;
+    view.canvas.setAttribute('aria-label', `${kind}${walk ? `: ${walk.name}` : ''}, 3D view`);
   }
 
   toggle() { if (this.playing) this.pause(); else this.play(); }

@@ -240,12 +240,6 @@ async fn serve(args: &ServeArgs) -> Result<()> {
     let service = Service::open(config)
         .await
         .context("cannot open the store")?;
-    if service.keys().is_empty() {
-        tracing::warn!(
-            "no API key exists: create one with `gaitkeeper keys create --scope admin` \
-             or start with GAITKEEPER_ADMIN_KEY"
-        );
-    }
     let http = HttpConfig {
         max_upload_bytes: args.max_upload_mib << 20,
         request_timeout,
@@ -258,11 +252,45 @@ async fn serve(args: &ServeArgs) -> Result<()> {
     let listener = tokio::net::TcpListener::bind(&args.bind)
         .await
         .with_context(|| format!("cannot listen on {}", args.bind))?;
-    tracing::info!(address = %listener.local_addr()?, "listening");
+    let address = listener.local_addr()?;
+    tracing::info!(address = %address, "listening");
+    announce_first_key(&service, address).await?;
     let state = AppState::new(service.clone(), http);
     http::serve(listener, state, shutdown_signal()).await?;
     service.close().await;
     Ok(())
+}
+
+/// On the first start of an empty store without a key, makes an admin key and prints it once,
+/// with the console's address, as one plain line on stderr (not a log event, so log collectors
+/// keep nothing but that line). Later starts find the key and print nothing.
+async fn announce_first_key(service: &Service, address: std::net::SocketAddr) -> Result<()> {
+    if let Some(key) = service.first_start_key().await? {
+        eprintln!(
+            "gaitkeeper: first start: admin API key {} (shown only now, stored hashed); \
+             open the console at {} and paste the key there",
+            key.secret,
+            console_url(address)
+        );
+    } else if service.keys().is_empty() {
+        tracing::warn!(
+            "no API key exists: create one with `gaitkeeper keys create --scope admin` \
+             or start with GAITKEEPER_ADMIN_KEY"
+        );
+    }
+    Ok(())
+}
+
+/// The console's URL for a listening address (a wildcard address is reached through loopback).
+fn console_url(mut address: std::net::SocketAddr) -> String {
+    if address.ip().is_unspecified() {
+        address.set_ip(if address.is_ipv4() {
+            std::net::Ipv4Addr::LOCALHOST.into()
+        } else {
+            std::net::Ipv6Addr::LOCALHOST.into()
+        });
+    }
+    format!("http://{address}/")
 }
 
 /// Arguments of `openapi`.

@@ -159,7 +159,17 @@ pub fn problem_for(error: &ServiceError) -> Problem {
                 "invalid-upload",
                 "The uploaded file does not parse",
             )
-            .detail(parse.to_string())
+            // What went wrong; where it went wrong travels once, in `field`, `line` and `column`.
+            .detail(parse.kind.to_string())
+        },
+        E::DuplicateWalk { .. } => Problem {
+            code: Some("duplicate-walk".into()),
+            ..problem(
+                S::CONFLICT,
+                "duplicate-walk",
+                "The subject already holds this walk",
+                error,
+            )
         },
         E::LayoutMismatch(_) => problem(
             S::UNPROCESSABLE_ENTITY,

@@ -1,11 +1,13 @@
-//! `POST /v1/positions`: joint positions of an uploaded walk, for players such as the console.
+//! Joint positions for players such as the console: `POST /v1/positions` of an uploaded walk,
+//! `GET /v1/subjects/{subject_id}/samples/{sample_id}/positions` of a stored one.
 
 use super::AppState;
 use super::auth::Auth;
+use super::error::ApiResult;
 use super::error::Problem;
 use super::upload::{UploadRejection, WalkForm, WalkUpload};
 use crate::service::ServiceError;
-use axum::extract::State;
+use axum::extract::{Path, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use utoipa_axum::router::OpenApiRouter;
@@ -16,7 +18,9 @@ const NDJSON: &str = "application/x-ndjson";
 
 /// Positions routes.
 pub fn router() -> OpenApiRouter<AppState> {
-    OpenApiRouter::new().routes(routes!(positions))
+    OpenApiRouter::new()
+        .routes(routes!(positions))
+        .routes(routes!(sample_positions))
 }
 
 #[utoipa::path(post, path = "/v1/positions", tag = "samples",
@@ -46,12 +50,38 @@ async fn positions(
     }
     let (_, amc) = parts.amcs.remove(0);
     let body = state.service.walk_positions(&who, asf, amc).await?;
-    Ok((
+    Ok(ndjson(body))
+}
+
+/// An NDJSON answer that is not cached.
+fn ndjson(body: Vec<u8>) -> Response {
+    (
         [
             (header::CONTENT_TYPE, NDJSON),
             (header::CACHE_CONTROL, "no-store"),
         ],
         body,
     )
-        .into_response())
+        .into_response()
+}
+
+#[utoipa::path(get, path = "/v1/subjects/{subject_id}/samples/{sample_id}/positions", tag = "samples",
+    params(("subject_id" = String, Path), ("sample_id" = String, Path)),
+    responses(
+        (status = 200, description = "Forward kinematics of a stored sample, in the NDJSON of \
+            `POST /v1/positions`: the walk as it was enrolled, to replay it.",
+            content_type = "application/x-ndjson"),
+        (status = 404, description = "No such subject or sample", body = Problem, content_type = "application/problem+json"),
+    ),
+    security(("bearer" = ["read"])))]
+async fn sample_positions(
+    State(state): State<AppState>,
+    Auth(who): Auth,
+    Path((subject_id, sample_id)): Path<(String, String)>,
+) -> ApiResult<Response> {
+    let body = state
+        .service
+        .sample_positions(&who, &subject_id, &sample_id)
+        .await?;
+    Ok(ndjson(body))
 }

@@ -298,7 +298,10 @@ struct SampleList {
     responses(
         (status = 201, description = "At least one sample stored; per-file results", body = UploadResult),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
-        (status = 409, description = "No skeleton to read the walks with, or the subject has as many samples as it may", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "No skeleton to read the walks with, the subject has as many samples as it may, \
+            or (type `duplicate-walk`) every walk sent is one the subject holds already: the same motion values, \
+            whatever the compression, comments or line endings. Such files are listed in `rejected` when others \
+            were stored", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large, or its files decompress to more than the request's budget", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "No file could be stored; `line`/`column` locate the error", body = Problem, content_type = "application/problem+json"),

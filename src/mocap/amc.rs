@@ -240,6 +240,12 @@ impl<'a> AmcParser<'a> {
                     bone: name.to_string(),
                     frame: frame_number,
                 },
+                // A complete frame ends where the next frame number belongs: a word there is
+                // most likely that number, mistyped.
+                None if position == self.layout.segments.len() => ParseErrorKind::Unexpected {
+                    expected: "a frame number or a bone line".into(),
+                    found: truncate_for_message(name),
+                },
                 None => ParseErrorKind::UnknownBone {
                     name: truncate_for_message(name),
                 },

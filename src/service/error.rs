@@ -33,6 +33,12 @@ pub enum ServiceError {
         /// The positioned parse error.
         error: Box<ParseError>,
     },
+    /// The subject holds this walk already (the same motion values).
+    #[error("the subject already holds this walk as sample {sample_id}")]
+    DuplicateWalk {
+        /// The stored sample with the same content.
+        sample_id: String,
+    },
     /// The walk does not have the channels the model needs.
     #[error("{0}")]
     LayoutMismatch(String),

@@ -9,6 +9,7 @@ mod bundle;
 mod bundle_import;
 mod config;
 mod error;
+mod first_start;
 mod generation;
 mod idempotency;
 mod keys;

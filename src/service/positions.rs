@@ -2,6 +2,7 @@
 
 use super::error::ServiceError;
 use super::keys::Principal;
+use super::scopes::Scope;
 use super::{Service, walks};
 use crate::mocap::{PositionsFormat, write_positions};
 
@@ -25,5 +26,22 @@ impl Service {
                     .map_err(|e| ServiceError::Internal(format!("positions: {e}")))
             })
             .await?
+    }
+
+    /// Forward kinematics of a stored sample of `subject_id`, as [`Service::walk_positions`]
+    /// gives them for an upload (needs the `read` scope).
+    pub async fn sample_positions(
+        &self,
+        who: &Principal,
+        subject_id: &str,
+        sample_id: &str,
+    ) -> Result<Vec<u8>, ServiceError> {
+        who.require(Scope::Read)?;
+        let blob = self
+            .store()
+            .sample_blob(subject_id, sample_id)
+            .await
+            .map_err(|e| ServiceError::from_store(e, "sample", sample_id))?;
+        self.walk_positions(who, blob.skeleton_asf, blob.amc).await
     }
 }

@@ -270,7 +270,11 @@ impl Service {
                 for (name, bytes) in amcs {
                     let read = match walks::read_walk(skeleton.clone(), &bytes, &limits, &mut budget)
                     {
-                        Ok(walk) => Ok((walk.motion.frames(), walks::quality(&walk, None))),
+                        Ok(walk) => Ok((
+                            walk.motion.frames(),
+                            walks::quality(&walk, None),
+                            walks::content_sha256(&walk.motion),
+                        )),
                         Err(error @ ServiceError::PayloadTooLarge(_)) => return Err(error),
                         Err(error) => Err(error),
                     };
@@ -284,22 +288,41 @@ impl Service {
             created: Vec::new(),
             rejected: Vec::new(),
         };
+        // A walk the subject holds already (or that came twice in this upload) is refused.
+        let mut held: Vec<(String, String)> = self
+            .store()
+            .samples_of(subject_id)
+            .await?
+            .into_iter()
+            .filter_map(|s| s.content_sha256.map(|hash| (hash, s.id)))
+            .collect();
         let mut accepted = Vec::new();
         for (name, bytes, read) in results {
-            let (frames, quality) = match read {
+            let (frames, quality, hash) = match read {
                 Ok(read) => read,
                 Err(error) => {
                     outcome.rejected.push((name, error));
                     continue;
                 }
             };
+            if let Some((_, sample_id)) = held.iter().find(|(h, _)| *h == hash) {
+                outcome.rejected.push((
+                    name,
+                    ServiceError::DuplicateWalk {
+                        sample_id: sample_id.clone(),
+                    },
+                ));
+                continue;
+            }
             let row = SampleRow {
                 id: random_hex(8),
                 subject_id: subject_id.to_string(),
                 created_at: now_ms(),
                 frames: frames as i64,
                 quality_json: serde_json::to_string(&quality).unwrap_or_default(),
+                content_sha256: Some(hash.clone()),
             };
+            held.push((hash, row.id.clone()));
             accepted.push((row, bytes, name, quality));
         }
         // The skeleton and every accepted walk in one transaction: all stored, or none.

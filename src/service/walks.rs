@@ -244,6 +244,19 @@ pub fn read_walk(
     })
 }
 
+/// The SHA-256 (hex) of a motion's values, channel by channel and frame by frame: the same walk
+/// gives the same digest whether it came plain or gzip-compressed, with other comments or line
+/// endings.
+pub fn content_sha256(motion: &Motion) -> String {
+    use sha2::{Digest, Sha256};
+    let mut hash = Sha256::new();
+    hash.update((motion.layout.width() as u64).to_le_bytes());
+    for value in motion.values() {
+        hash.update(value.to_bits().to_le_bytes());
+    }
+    hash.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// The quality report of a walk, compared against `expected` channels when known.
 pub fn quality(walk: &Walk, expected: Option<&FeatureLayout>) -> Quality {
     let mut warnings: Vec<String> = walk

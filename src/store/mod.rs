@@ -80,6 +80,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         "hardening",
         include_str!("../../migrations/0004_hardening.sql"),
     ),
+    (
+        5,
+        "sample content",
+        include_str!("../../migrations/0005_sample_content.sql"),
+    ),
 ];
 
 /// The PostgreSQL channel on which committed changes of a subject's registry entry are announced

@@ -17,6 +17,8 @@ pub struct SampleRow {
     pub frames: i64,
     /// The quality report, JSON.
     pub quality_json: String,
+    /// SHA-256 (hex) of the motion's values; `None` for samples stored before it was kept.
+    pub content_sha256: Option<String>,
 }
 
 /// A sample's bytes, for training.
@@ -37,6 +39,7 @@ fn from_row(row: &AnyRow) -> Result<SampleRow, sqlx::Error> {
         created_at: row.try_get("created_at")?,
         frames: row.try_get("frames")?,
         quality_json: row.try_get("quality_json")?,
+        content_sha256: row.try_get("content_sha256")?,
     })
 }
 
@@ -49,8 +52,8 @@ impl Store {
         amc: &[u8],
     ) -> Result<(), StoreError> {
         let done = sqlx::query(
-            "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json) \
-             SELECT $1, $2, $3, $4, $5, $6, $7 WHERE EXISTS (SELECT 1 FROM subjects WHERE id = $2)",
+            "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json, content_sha256) \
+             SELECT $1, $2, $3, $4, $5, $6, $7, $8 WHERE EXISTS (SELECT 1 FROM subjects WHERE id = $2)",
         )
         .bind(&row.id)
         .bind(&row.subject_id)
@@ -59,6 +62,7 @@ impl Store {
         .bind(skeleton_asf)
         .bind(amc)
         .bind(&row.quality_json)
+        .bind(&row.content_sha256)
         .execute(self.pool())
         .await?;
         if done.rows_affected() == 0 {
@@ -93,8 +97,8 @@ impl Store {
         }
         for (row, asf, amc) in samples {
             sqlx::query(
-                "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7)",
+                "INSERT INTO samples (id, subject_id, created_at, frames, skeleton_asf, amc, quality_json, content_sha256) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
             )
             .bind(&row.id)
             .bind(subject_id)
@@ -103,6 +107,7 @@ impl Store {
             .bind(*asf)
             .bind(*amc)
             .bind(&row.quality_json)
+            .bind(&row.content_sha256)
             .execute(&mut *tx)
             .await?;
         }
@@ -113,7 +118,7 @@ impl Store {
     /// The samples of a subject, oldest first.
     pub async fn samples_of(&self, subject_id: &str) -> Result<Vec<SampleRow>, StoreError> {
         let rows = sqlx::query(
-            "SELECT id, subject_id, created_at, frames, quality_json FROM samples \
+            "SELECT id, subject_id, created_at, frames, quality_json, content_sha256 FROM samples \
              WHERE subject_id = $1 ORDER BY created_at, id",
         )
         .bind(subject_id)
@@ -140,6 +145,23 @@ impl Store {
             })
             .collect::<Result<_, sqlx::Error>>()
             .map_err(StoreError::from)
+    }
+
+    /// The bytes of one sample of a subject; [`StoreError::NotFound`] when it has no such sample.
+    pub async fn sample_blob(&self, subject_id: &str, id: &str) -> Result<SampleBlob, StoreError> {
+        let row = sqlx::query(
+            "SELECT id, skeleton_asf, amc FROM samples WHERE subject_id = $1 AND id = $2",
+        )
+        .bind(subject_id)
+        .bind(id)
+        .fetch_optional(self.pool())
+        .await?
+        .ok_or(StoreError::NotFound)?;
+        Ok(SampleBlob {
+            id: row.try_get("id")?,
+            skeleton_asf: row.try_get("skeleton_asf")?,
+            amc: row.try_get("amc")?,
+        })
     }
 
     /// Deletes one sample of a subject and purges its bytes from the store's files.
