@@ -12,7 +12,8 @@ let subjects = [];
 
 const plural = (n, word) => `${n} ${word}${n === 1 ? '' : 's'}`;
 
-/** Shows `text` in the message box `box` (`info`, `ok` or `bad`), scrolled into view, and
+/** Shows `text` in the message box `box` (`info` while working, then `ok`, `result` or `bad`),
+ * scrolled into view, and
  * repeats it in the page-level live region. */
 function say(box, text, kind = 'info') {
   const node = $(box);
@@ -268,11 +269,16 @@ async function enroll() {
   $('upload-results').replaceChildren();
   // A subject the page knows is not created again (that would only be refused).
   if (!subjects.some((s) => s.id === id)) {
+    const displayName = $('enroll-name').value.trim();
+    const consentRef = $('enroll-consent').value.trim();
+    if (!displayName || !consentRef) {
+      throw new ApiError({ title: `${id} is a new subject`, detail: 'enter its display name and consent reference to create it' }, 0);
+    }
     say('enroll-msg', `Creating subject ${id}…`);
     try {
       await call('/v1/subjects', {
         method: 'POST',
-        json: { id, display_name: $('enroll-name').value.trim(), consent_ref: $('enroll-consent').value.trim() },
+        json: { id, display_name: displayName, consent_ref: consentRef },
       });
     } catch (error) {
       if (!(error instanceof ApiError && error.status === 409)) throw error;
@@ -407,7 +413,8 @@ async function identify() {
       + `raw fit ${scoreText(c.log_likelihood_per_frame)} nats per frame (a log-likelihood, comparable only within this walk)`;
     return li;
   }));
-  say('identify-msg', verdict, r.decision === 'match' ? 'ok' : 'info');
+  // An unknown walk is a finished answer too, in neutral colours (`result`).
+  say('identify-msg', verdict, r.decision === 'match' ? 'ok' : 'result');
   const who = r.decision === 'match' ? `identified as ${r.subject_id}` : 'not identified';
   await showUploaded(asf, amc[0], `probe ${amc[0].name}, ${who}`);
 }

@@ -73,9 +73,19 @@ async function inView(sel) {
 async function settled(sel, timeout = 60_000) {
   await page.waitForFunction((sel) => {
     const box = document.querySelector(sel);
-    return !box.hidden && /\b(ok|bad)\b/.test(box.className);
+    return !box.hidden && /\b(ok|result|bad)\b/.test(box.className);
   }, sel, { timeout, polling: 200 });
   return { text: await text(sel), bad: /\bbad\b/.test(await page.locator(sel).getAttribute('class')) };
+}
+
+/** Clicks `button` after emptying the card message `box`, so that `settled` sees the new one. */
+async function act(button, box) {
+  await page.evaluate((sel) => {
+    const node = document.querySelector(sel);
+    node.hidden = true;
+    node.className = 'msg';
+  }, box);
+  await page.click(button);
 }
 
 /** Drops `paths` on the drop zone of input `sel` as a person dragging files would. */
@@ -180,7 +190,7 @@ try {
     await page.fill('#enroll-id', '07');
     await page.fill('#enroll-name', 'CMU subject 07');
     await page.fill('#enroll-consent', 'e2e consent 1');
-    await page.click('#enroll-submit');
+    await act('#enroll-submit', '#enroll-msg');
     const { text: message, bad } = await settled('#enroll-msg', 240_000);
     assert.ok(!bad, `enroll failed: ${message}`);
     assert.match(message, /Trained: model v1 of 07 is active/);
@@ -208,7 +218,7 @@ try {
   await step('the same walks again are reported as held, not stored twice', async () => {
     await page.fill('#enroll-id', '07');
     await page.setInputFiles('#enroll-files', enrollFiles);
-    await page.click('#enroll-submit');
+    await act('#enroll-submit', '#enroll-msg');
     const { text: message, bad } = await settled('#enroll-msg');
     log(`    ${message.split('\n')[0]}`);
     assert.ok(bad);
@@ -220,7 +230,7 @@ try {
   await step('a new walk with a held one: one stored, one reported, no subject re-created', async () => {
     await page.fill('#enroll-id', '07');
     await page.setInputFiles('#enroll-files', [join(cmu, '07_01.amc.gz'), join(cmu, '07_05.amc.gz')]);
-    await page.click('#enroll-submit');
+    await act('#enroll-submit', '#enroll-msg');
     const { text: message, bad } = await settled('#enroll-msg', 240_000);
     assert.ok(!bad, message);
     assert.match(message, /Trained: model v2 of 07/);
@@ -241,7 +251,7 @@ try {
 
   await step('identify an unseen walk of 07: decision and ranked chart', async () => {
     await page.setInputFiles('#identify-files', [join(cmu, '07.asf'), join(cmu, '07_04.amc.gz')]);
-    await page.click('#identify-submit');
+    await act('#identify-submit', '#identify-msg');
     const { text: message, bad } = await settled('#identify-msg');
     assert.ok(!bad, `identify failed: ${message}`);
     const decision = await text('#decision');
@@ -293,7 +303,7 @@ try {
     await page.fill('#gen-cycles', '3');
     await page.fill('#gen-seed', '7');
     await page.selectOption('#gen-method', 'default');
-    await page.click('#generate-submit');
+    await act('#generate-submit', '#gen-msg');
     const seen = new Set();
     const deadline = Date.now() + 120_000;
     for (;;) {
@@ -325,7 +335,7 @@ try {
 
   await step('a stranger is Unknown: no bar highlighted, the threshold drawn', async () => {
     await page.setInputFiles('#identify-files', [join(data, 'cmu/subjects/02/02.asf'), join(data, 'cmu/subjects/02/02_01.amc.gz')]);
-    await page.click('#identify-submit');
+    await act('#identify-submit', '#identify-msg');
     const { text: message, bad } = await settled('#identify-msg');
     assert.ok(!bad, message);
     log(`    decision: ${await text('#decision')}`);
@@ -338,7 +348,7 @@ try {
   await step('generating for 07 shows 07\'s own stored walk as Real, labelled, with the player in view', async () => {
     await page.setViewportSize({ width: 1280, height: 900 });
     await page.selectOption('#gen-subject', '07');
-    await page.click('#generate-submit');
+    await act('#generate-submit', '#gen-msg');
     const { text: message, bad } = await settled('#gen-msg', 120_000);
     if (bad && /\(501\)/.test(message) && process.env.GK_REQUIRE_GENERATE !== '1') {
       log(`    WARNING: the server does not generate yet: ${message.split('\n')[0]}`);
@@ -372,7 +382,7 @@ try {
 
   await step('the chart reads at 360 px: 11 px text or larger', async () => {
     await page.setInputFiles('#identify-files', [join(cmu, '07.asf'), join(cmu, '07_04.amc.gz')]);
-    await page.click('#identify-submit');
+    await act('#identify-submit', '#identify-msg');
     await settled('#identify-msg');
     if (process.env.GK_DOC_IMAGES) {
       await page.locator('#identify-card').screenshot({ path: join(process.env.GK_DOC_IMAGES, 'chart.png') });
@@ -394,7 +404,7 @@ try {
     const bad = join(artifacts, 'broken.amc');
     writeFileSync(bad, ':FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nnosuchbone 1 2 3\n');
     await page.setInputFiles('#identify-files', [join(cmu, '07.asf'), bad]);
-    await page.click('#identify-submit');
+    await act('#identify-submit', '#identify-msg');
     const { text: message, bad: failed } = await settled('#identify-msg');
     log(`    error: ${message.split('\n')[0]}`);
     assert.ok(failed);
@@ -413,7 +423,7 @@ try {
     writeFileSync(bad, lines.join('\n'));
     await page.setInputFiles('#identify-files', [join(cmu, '07.asf'), bad]);
     await page.locator('#identify-submit').scrollIntoViewIfNeeded();
-    await page.click('#identify-submit');
+    await act('#identify-submit', '#identify-msg');
     const { text: message, bad: failed } = await settled('#identify-msg');
     log(`    error: ${message.split('\n')[0]}`);
     assert.ok(failed);
