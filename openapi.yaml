@@ -895,7 +895,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '409':
-          description: No skeleton to read the walks with, or the subject has as many samples as it may
+          description: 'No skeleton to read the walks with, the subject has as many samples as it may, or (type `duplicate-walk`) every walk sent is one the subject holds already: the same motion values, whatever the compression, comments or line endings. Such files are listed in `rejected` when others were stored'
           content:
             application/problem+json:
               schema:
@@ -961,6 +961,42 @@ paths:
       security:
       - bearer:
         - enroll
+  /v1/subjects/{subject_id}/samples/{sample_id}/positions:
+    get:
+      tags:
+      - samples
+      operationId: sample_positions
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: sample_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: 'Forward kinematics of a stored sample, in the NDJSON of `POST /v1/positions`: the walk as it was enrolled, to replay it.'
+          content:
+            application/x-ndjson: {}
+        '404':
+          description: No such subject or sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - read
   /v1/subjects/{subject_id}/skeleton:
     put:
       tags:

@@ -414,7 +414,8 @@ async function identify() {
     return li;
   }));
   // An unknown walk is a finished answer too, in neutral colours (`result`).
-  say('identify-msg', verdict, r.decision === 'match' ? 'ok' : 'result');
+  const scored = `${amc[0].name} scored against ${plural(r.candidates.length, 'subject')}: ${verdict}`;
+  say('identify-msg', scored, r.decision === 'match' ? 'ok' : 'result');
   const who = r.decision === 'match' ? `identified as ${r.subject_id}` : 'not identified';
   await showUploaded(asf, amc[0], `probe ${amc[0].name}, ${who}`);
 }
@@ -482,7 +483,7 @@ async function generate() {
   let announced = 0;
   await readNdjson(response, {
     onHeader: (h) => {
-      walk = new Walk(h, `generated for ${id} (${body.cycles} cycles, seed ${body.seed}, ${body.method})`);
+      walk = new Walk(h, `in ${id}'s style (${body.cycles} cycles, seed ${body.seed}, ${body.method})`);
       player.show('gen', walk);
       player.play();
     },

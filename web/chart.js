@@ -75,6 +75,8 @@ export function drawChart(svg, candidates, threshold, decision) {
     const bar = el('rect', { class: cls, x: Math.min(origin, end), y: y + 4, width: Math.max(2, Math.abs(origin - end)), height: rowH - 9 });
     bar.append(el('title', {}, `${c.subject_id}: score ${scoreText(c.score)}`));
     svg.append(bar);
+    // The score itself, marked: a bar near 0 stays visible.
+    svg.append(el('circle', { class: cls.replace('bar', 'mark'), cx: end, cy: y + rowH / 2 - 0.5, r: 4.5 }));
     if (clipped) {
       // A break near the cut end: the bar goes on beyond the axis.
       const bx = end + 8;
@@ -96,7 +98,7 @@ export function drawChart(svg, candidates, threshold, decision) {
     axis.append(el('text', { x: tx2, y: axisY + 18, 'text-anchor': 'middle' }, Number(v.toPrecision(6)).toString().replace('-', '−')));
   }
   axis.append(el('text', { x: (plotL + plotR) / 2, y: axisY + 34, 'text-anchor': 'middle' },
-    'score: nats per frame and joint angle, 0 = fits like own walks'));
+    width < 420 ? 'score (0 = fits like own walks)' : 'score in nats per frame and angle (0 = fits like own walks)'));
   svg.append(axis);
   svg.append(el('line', { class: 'origin', x1: origin, x2: origin, y1: top - 4, y2: axisY }));
 

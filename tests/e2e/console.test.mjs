@@ -242,11 +242,23 @@ try {
     assert.deepEqual(creates.map((r) => r.status), [201], 'the subject was created once, never refused');
   });
 
+  await step('a second subject, 39, from two walks (the chart ranks two)', async () => {
+    const d39 = join(data, 'cmu/subjects/39');
+    await page.fill('#enroll-id', '39');
+    await page.fill('#enroll-name', 'CMU subject 39');
+    await page.fill('#enroll-consent', 'e2e consent 2');
+    await page.setInputFiles('#enroll-files', [join(d39, '39.asf'), join(d39, '39_01.amc.gz'), join(d39, '39_02.amc.gz')]);
+    await act('#enroll-submit', '#enroll-msg');
+    const { text: message, bad } = await settled('#enroll-msg', 240_000);
+    assert.ok(!bad, message);
+    assert.match(message, /Trained: model v1 of 39/);
+  });
+
   await step('search filters the subject list', async () => {
     await page.fill('#subject-search', 'nobody-here');
     assert.equal(await page.locator('#subject-list li').count(), 0);
     await page.fill('#subject-search', '07');
-    assert.equal(await page.locator('#subject-list li').count(), 1);
+    assert.equal(await page.locator('#subject-list > li').count(), 1);
   });
 
   await step('identify an unseen walk of 07: decision and ranked chart', async () => {
@@ -262,8 +274,9 @@ try {
     assert.equal(await page.locator('#chart line.threshold').count(), 1);
     assert.match(await content('#chart .threshold-label'), /threshold −\d/);
     assert.ok((await page.locator('#chart .axis text').count()) >= 4, 'an axis with tick values and a title');
-    assert.match(await content('#chart .axis'), /nats per frame/);
-    assert.match(await text('#chart-cap'), /as well as the subject's own training walks/);
+    assert.match(await content('#chart .axis'), /score.*0 = fits like own walks/);
+    assert.match(await text('#chart-cap'), /as well as the subject's own training walks do/);
+    assert.match(await text('#chart-cap'), /log-likelihood units \(nats\) per frame/);
     // Bars start at 0, and no label is drawn over a bar.
     const overlaps = await page.evaluate(() => {
       const origin = document.querySelector('#chart .origin').getBoundingClientRect();
@@ -357,7 +370,7 @@ try {
     assert.ok(!bad, message);
     await page.waitForFunction(() => /07's enrolled walk \(sample \w+\).*frames/.test(document.getElementById('cap-real').textContent)
       && !/arriving/.test(document.getElementById('cap-real').textContent));
-    assert.match(await text('#cap-gen'), /^Generated walk: generated for 07 /);
+    assert.match(await text('#cap-gen'), /^Generated walk: in 07's style /);
     assert.match(await text('#cap-real'), /^Real walk: 07's enrolled walk/);
     assert.doesNotMatch(await text('#cap-real'), /02_01|probe/);
     assert.ok(await inView('#view-real') && await inView('#view-gen'), 'both views are in the window at 1280x900');
@@ -445,12 +458,14 @@ try {
     await page.setViewportSize({ width: 1280, height: 1000 });
   });
 
-  await step('delete subject 07', async () => {
+  await step('delete subjects 07 and 39', async () => {
     await page.fill('#subject-search', '');
     await page.click('button[aria-label="Delete subject 07"]');
     const { text: message } = await settled('#subjects-msg');
     assert.match(message, /Erased 07/);
-    assert.equal(await page.locator('#subject-list li').count(), 0);
+    await page.click('button[aria-label="Delete subject 39"]');
+    await page.waitForFunction(() => /Erased 39/.test(document.getElementById('subjects-msg').textContent));
+    assert.equal(await page.locator('#subject-list > li').count(), 0);
   });
 
   assert.deepEqual(pageErrors, [], 'the page logged errors');
