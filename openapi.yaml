@@ -982,6 +982,12 @@ paths:
           description: 'Forward kinematics of a stored sample, in the NDJSON of `POST /v1/positions`: the walk as it was enrolled, to replay it.'
           content:
             application/x-ndjson: {}
+        '403':
+          description: The key lacks the `enroll` scope (a `read` key never sees walks)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such subject or sample
           content:
@@ -996,7 +1002,7 @@ paths:
                 $ref: '#/components/schemas/Problem'
       security:
       - bearer:
-        - read
+        - enroll
   /v1/subjects/{subject_id}/skeleton:
     put:
       tags:

@@ -262,6 +262,24 @@ async fn a_held_walk_is_reported_not_stored_twice_and_stored_walks_replay() {
         .await
         .expect("body");
     assert_eq!(stored, uploaded);
+    // A read key sees samples' metadata, never the walks.
+    let reader: Value = http
+        .post(server.url("/v1/keys"))
+        .bearer_auth(ADMIN_KEY)
+        .json(&serde_json::json!({"name": "reader", "scopes": ["read"]}))
+        .send()
+        .await
+        .expect("create key")
+        .json()
+        .await
+        .expect("json");
+    let refused = http
+        .get(server.url(&format!("/v1/subjects/07/samples/{sample_id}/positions")))
+        .bearer_auth(reader["key"].as_str().expect("key"))
+        .send()
+        .await
+        .expect("positions as reader");
+    problem(refused, 403, "forbidden").await;
     let missing = http
         .get(server.url("/v1/subjects/07/samples/nosuchsample/positions"))
         .bearer_auth(ADMIN_KEY)

@@ -71,9 +71,10 @@ fn ndjson(body: Vec<u8>) -> Response {
         (status = 200, description = "Forward kinematics of a stored sample, in the NDJSON of \
             `POST /v1/positions`: the walk as it was enrolled, to replay it.",
             content_type = "application/x-ndjson"),
+        (status = 403, description = "The key lacks the `enroll` scope (a `read` key never sees walks)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such subject or sample", body = Problem, content_type = "application/problem+json"),
     ),
-    security(("bearer" = ["read"])))]
+    security(("bearer" = ["enroll"])))]
 async fn sample_positions(
     State(state): State<AppState>,
     Auth(who): Auth,

@@ -29,14 +29,15 @@ impl Service {
     }
 
     /// Forward kinematics of a stored sample of `subject_id`, as [`Service::walk_positions`]
-    /// gives them for an upload (needs the `read` scope).
+    /// gives them for an upload. It needs the `enroll` scope: a `read` key sees samples'
+    /// metadata and quality, never the walks.
     pub async fn sample_positions(
         &self,
         who: &Principal,
         subject_id: &str,
         sample_id: &str,
     ) -> Result<Vec<u8>, ServiceError> {
-        who.require(Scope::Read)?;
+        who.require(Scope::Enroll)?;
         let blob = self
             .store()
             .sample_blob(subject_id, sample_id)
