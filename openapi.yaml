@@ -120,14 +120,25 @@ paths:
       - name: threshold
         in: query
         description: |-
-          A stricter decision threshold on the normalised score than the deployment's (default
-          -2.5); a looser one needs an admin key (403 otherwise).
+          A stricter decision threshold on the normalised score than the deployment's (default 3.0
+          under Z-norm; another normalisation's own default otherwise); a looser one needs an admin
+          key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
           maximum: 1000000
           minimum: -1000000
+      - name: normalisation
+        in: query
+        description: |-
+          Score normalisation: `z_norm` (default: impostor standard deviations above the model's
+          impostor mean, measured on the shipped cohort), `reference` (against the model's own
+          training fit only), `ubm` (ratio against the shipped background model), `t_norm`
+          (against the other models' scores for the walk) or `zt_norm`.
+        required: false
+        schema:
+          type: string
       - name: min_speed_m_s
         in: query
         description: |-
@@ -1135,14 +1146,25 @@ paths:
       - name: threshold
         in: query
         description: |-
-          A stricter decision threshold on the normalised score than the deployment's (default
-          -2.5); a looser one needs an admin key (403 otherwise).
+          A stricter decision threshold on the normalised score than the deployment's (default 3.0
+          under Z-norm; another normalisation's own default otherwise); a looser one needs an admin
+          key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
           maximum: 1000000
           minimum: -1000000
+      - name: normalisation
+        in: query
+        description: |-
+          Score normalisation: `z_norm` (default: impostor standard deviations above the model's
+          impostor mean, measured on the shipped cohort), `reference` (against the model's own
+          training fit only), `ubm` (ratio against the shipped background model), `t_norm`
+          (against the other models' scores for the walk) or `zt_norm`.
+        required: false
+        schema:
+          type: string
       - name: min_speed_m_s
         in: query
         description: |-
@@ -1305,7 +1327,7 @@ components:
         log_likelihood_per_frame:
           type: number
           format: double
-          description: Raw log-likelihood per frame (ranking key).
+          description: Raw log-likelihood per frame (breaks ties of `score`).
         model_version:
           type: integer
           format: int64
@@ -1313,7 +1335,9 @@ components:
         score:
           type: number
           format: double
-          description: 'Normalised score: 0 fits as well as the subject''s training walks; compared with `threshold`.'
+          description: |-
+            Normalised score (ranking key, compared with `threshold`): under Z-norm, how many of the
+            model's impostor standard deviations the walk scores above its impostor mean.
         subject_id:
           type: string
     DecisionView:

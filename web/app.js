@@ -394,7 +394,9 @@ async function identify() {
   delete $('chart').__chart;
   $('candidates').replaceChildren();
   say('identify-msg', `Identifying ${amc[0].name}…`);
-  const r = await call('/v1/identify?top_k=10', { method: 'POST', form });
+  // The background-model ratio (the service's default), asked by name so that the chart's words
+  // always describe the numbers.
+  const r = await call('/v1/identify?top_k=10&normalisation=ubm', { method: 'POST', form });
   const reason = { below_threshold: 'no subject scored above the threshold', quality: 'the walk failed the quality gate', empty_gallery: 'no subject has a model yet' };
   let verdict;
   if (r.decision === 'match') {

@@ -1,5 +1,6 @@
-// The ranked bar chart of identify candidates: one bar per subject from the score 0 (fits like the
-// subject's own training walks) to its score, an axis with ticks, and the threshold as a dashed line.
+// The ranked bar chart of identify candidates: one bar per subject from the score 0 (the subject's
+// model fits the walk no better than the background model of people in general) to its score, an
+// axis with ticks, and the threshold as a dashed line.
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -26,8 +27,8 @@ function ticks(lo, hi, count) {
 }
 
 /**
- * Draws `candidates` (best first; `score` normalised: 0 = as good as the subject's training walks,
- * lower = less alike) against `threshold`. `decision` is `match` or `unknown`: the best bar is
+ * Draws `candidates` (best first; `score` the background-model ratio: nats per frame and channel
+ * by which the subject's model fits the walk better than the background model) against `threshold`. `decision` is `match` or `unknown`: the best bar is
  * highlighted only for a match. The drawing is in CSS pixels of the figure's own width, so text
  * stays readable on a narrow screen. Scores far below the threshold are cut at the axis's left
  * end, drawn with a break and labelled with their value.
@@ -43,11 +44,13 @@ export function drawChart(svg, candidates, threshold, decision) {
   const plotL = nameW + 6;
   const plotR = width - valueW - 4;
   const scores = candidates.map((c) => c.score);
-  // The axis spans the threshold, 0, and every score, but not more than a few thresholds below:
-  // a stranger at −300 would squeeze everyone else into a sliver.
+  // The axis spans the threshold, 0, and every score, but not far below the threshold: a stranger
+  // at −300 would squeeze everyone else into a sliver.
   const floor = Math.min(threshold * 4, threshold - 8);
   const lowest = Math.min(threshold, ...scores);
-  const { values: tickValues, step } = ticks(Math.max(floor, lowest), Math.max(0, ...scores), width < 420 ? 4 : 6);
+  const span = [Math.max(floor, lowest), Math.max(0, ...scores)];
+  let { values: tickValues, step } = ticks(...span, width < 420 ? 4 : 6);
+  if (tickValues.length < 4) ({ values: tickValues, step } = ticks(...span, 8));
   const lo = Math.min(tickValues[0], Math.max(floor, lowest));
   const hi = Math.max(tickValues[tickValues.length - 1], 0, ...scores) + step * 0.15;
   const x = (v) => plotL + ((Math.max(lo, Math.min(hi, v)) - lo) / (hi - lo)) * (plotR - plotL);
@@ -98,7 +101,7 @@ export function drawChart(svg, candidates, threshold, decision) {
     axis.append(el('text', { x: tx2, y: axisY + 18, 'text-anchor': 'middle' }, Number(v.toPrecision(6)).toString().replace('-', '−')));
   }
   axis.append(el('text', { x: (plotL + plotR) / 2, y: axisY + 34, 'text-anchor': 'middle' },
-    width < 420 ? 'score (0 = fits like own walks)' : 'score in nats per frame and angle (0 = fits like own walks)'));
+    width < 420 ? 'score (0 = fits like anyone)' : 'score: nats per frame and angle better than anyone'));
   svg.append(axis);
   svg.append(el('line', { class: 'origin', x1: origin, x2: origin, y1: top - 4, y2: axisY }));
 

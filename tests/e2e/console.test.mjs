@@ -272,10 +272,10 @@ try {
     assert.ok((await page.locator('#chart rect.bar').count()) >= 1);
     assert.equal(await page.locator('#chart rect.bar.best').count(), 1, 'a match highlights the best bar');
     assert.equal(await page.locator('#chart line.threshold').count(), 1);
-    assert.match(await content('#chart .threshold-label'), /threshold −\d/);
+    assert.match(await content('#chart .threshold-label'), /^threshold −?\d+\.\d\d$/);
     assert.ok((await page.locator('#chart .axis text').count()) >= 4, 'an axis with tick values and a title');
-    assert.match(await content('#chart .axis'), /score.*0 = fits like own walks/);
-    assert.match(await text('#chart-cap'), /as well as the subject's own training walks do/);
+    assert.match(await content('#chart .axis'), /score.*(0 = fits like anyone|better than anyone)/);
+    assert.match(await text('#chart-cap'), /no better than a model of people in general/);
     assert.match(await text('#chart-cap'), /log-likelihood units \(nats\) per frame/);
     // Bars start at 0, and no label is drawn over a bar.
     const overlaps = await page.evaluate(() => {
@@ -287,6 +287,7 @@ try {
       return { starts, overlaps: texts.filter((t) => bars.some((b) => hit(t, b))).length };
     });
     assert.ok(overlaps.starts, 'every bar starts at the score 0');
+    log(`    chart: ${await page.locator('#chart').getAttribute('aria-label')}`);
     assert.equal(overlaps.overlaps, 0, 'a label overlaps a bar');
     assert.ok(await inView('#identify-msg'));
   });
