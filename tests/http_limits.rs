@@ -284,10 +284,14 @@ async fn uploads_are_bounded_after_decompression() {
         .await
         .expect("create");
     assert_eq!(created.status(), 201);
-    // Each gzip walk is 0.23 MiB decompressed: three fit the 1 MiB budget, eight do not.
+    // Distinct walks (the same one twice is stored once): 07_01..03 decompress to 0.78 MiB and
+    // fit the 1 MiB budget; eight walks (07_01..07 and 07_01 again) do not.
     let walks = |n: usize| {
         (0..n)
-            .map(|i| (format!("w{i}.amc.gz"), amc("07", "01")))
+            .map(|i| {
+                let trial = format!("{:02}", i % 7 + 1);
+                (format!("w{i}.amc.gz"), amc("07", &trial))
+            })
             .collect()
     };
     let too_much = http
