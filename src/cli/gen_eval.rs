@@ -4,7 +4,11 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use gaitkeeper::features::extract_features;
-use gaitkeeper::generation::metrics::{Reference, WalkFrames, WalkMetrics, evaluate};
+use super::gen_eval_viewer;
+use gaitkeeper::generation::metrics::{
+    Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
+    position_windows,
+};
 use gaitkeeper::generation::{
     FigureRow, GaitStyle, GenerateOptions, GenerationInput, Method, generate, stick_figures_svg,
 };
@@ -223,6 +227,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
         .map(|(i, m)| Ok((i, extract_features(m, &subjects[i].model.layout)?)))
         .collect::<Result<_>>()?;
     let mut report = Vec::new();
+    let mut acceptance = Vec::new();
     let mut markdown = String::from("# Generation evaluation\n\n");
     let _ = writeln!(
         markdown,
@@ -282,6 +287,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             ));
         }
         let mut rows = vec![("real", row(&real_metrics))];
+        let mut ours_metrics = Vec::new();
         for method in [Method::Paper, Method::Default] {
             let walks: Vec<&WalkFrames> = generated
                 .iter()
@@ -293,6 +299,9 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
                 .map(|w| evaluate(&reference, &subject.skeleton, w, true))
                 .collect::<Result<Vec<_>, _>>()?;
             let mut r = row(&metrics);
+            if method == Method::Default {
+                ours_metrics.clone_from(&metrics);
+            }
             let mut hmm_hits = 0;
             let mut dtw_hits = 0;
             for w in &walks {
@@ -327,8 +336,39 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             ));
         }
         write_subject_markdown(&mut markdown, subject, &reference, &rows);
+        let kinematics = Kinematics::new(&subject.skeleton, &MotionLayout::for_skeleton(&subject.skeleton));
+        let windows = |walks: &mut dyn Iterator<Item = &WalkFrames>| -> Vec<Vec<Vec<f64>>> {
+            walks
+                .map(|w| position_windows(&kinematics, &w.frames, w.frame_rate_hz))
+                .collect()
+        };
+        let ours: Vec<&WalkFrames> = generated
+            .iter()
+            .filter(|(m, _)| *m == Method::Default)
+            .map(|(_, w)| w)
+            .collect();
+        let two_sample = nearest_neighbour_accuracy(
+            &windows(&mut real.iter()),
+            &windows(&mut ours.iter().copied()),
+        );
+        let viewer =
+            ViewerComparison::new(&subject.skeleton, &real_metrics, &ours_metrics, two_sample);
+        gen_eval_viewer::write_markdown(&mut markdown, &subject.id, &viewer);
+        acceptance.push(gen_eval_viewer::acceptance_row(&subject.id, &viewer));
         let svg = picture(subject, &reference, &generated)?;
         std::fs::write(args.out.join(format!("subject_{}.svg", subject.id)), svg)?;
+        if let (Some(real_walk), Some(our_walk)) = (real.last(), ours.first()) {
+            std::fs::write(
+                args.out.join(format!("speed_{}.svg", subject.id)),
+                gen_eval_viewer::speed_profiles_svg(
+                    &subject.skeleton,
+                    &subject.id,
+                    real_walk,
+                    our_walk,
+                    3.0,
+                ),
+            )?;
+        }
         report.push(serde_json::json!({
             "subject": subject.id,
             "training_walks": subject.walks[..args.train].iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),
@@ -341,10 +381,19 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
                 "diversity_deg": reference.diversity_deg,
                 "parameters": reference.parameters,
             },
+            "viewer": viewer,
+            "acceptance": viewer.checks(),
             "rows": rows.iter().map(|(name, r)| (name.to_string(), serde_json::to_value(r).unwrap_or_default())).collect::<serde_json::Map<_, _>>(),
         }));
         eprintln!("gen-eval: subject {} done", subject.id);
     }
+    let _ = writeln!(
+        markdown,
+        "## Acceptance (ours, seeds 0..{}; ✗ = bound not met)\n\n{}\n{}\n",
+        args.seeds,
+        gen_eval_viewer::ACCEPTANCE_HEADER,
+        acceptance.join("\n")
+    );
     std::fs::write(args.out.join("report.md"), &markdown)?;
     std::fs::write(
         args.out.join("report.json"),

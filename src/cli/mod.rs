@@ -4,6 +4,7 @@ mod convert;
 mod eval;
 mod features_csv;
 mod gen_eval;
+mod gen_eval_viewer;
 mod generate;
 mod identify;
 mod input;

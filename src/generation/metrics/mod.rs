@@ -6,7 +6,10 @@ mod contact;
 mod cycles;
 mod distribution;
 mod limits;
+mod motion;
 mod smoothness;
+mod two_sample;
+mod viewer;
 
 pub use contact::{
     CONTACT_HEIGHT_M, ContactMetrics, Contacts, SKATE_SPEED_M_S, contact_metrics, contacts,
@@ -17,7 +20,18 @@ pub use cycles::{
 };
 pub use distribution::{Pca, diversity, frechet_distance};
 pub use limits::{LimitMetrics, Violations, asf_limits, quantile, violations};
+pub use motion::{
+    AngularSpeed, JointSpeed, MotionMetrics, RootSpeed, WATCHED_JOINTS, joint_speed,
+    motion_metrics, rom_spread, watched_joints,
+};
 pub use smoothness::{JerkMetrics, SeamMetrics, jerk, median_step, seam};
+pub use two_sample::{
+    POSE_SPACING_S, WINDOW_POSES, WINDOW_STRIDE_S, nearest_neighbour_accuracy, position_windows,
+};
+pub use viewer::{
+    Check, Paired, ROM_BOUND_SD, RomOutlier, SKATE_BOUND, SPEED_BOUND, Spread, TWO_SAMPLE_AIM,
+    ViewerComparison,
+};
 
 use super::body::{Legs, channel};
 use super::error::GenerationError;
@@ -145,6 +159,8 @@ pub struct WalkMetrics {
     pub frechet: Option<f64>,
     /// Diversity of this walk's cycles (degrees).
     pub diversity_deg: f64,
+    /// Joint and root speeds, per-frame steps, angular speeds and per-cycle ranges of motion.
+    pub motion: MotionMetrics,
 }
 
 struct Analysed {
@@ -374,5 +390,13 @@ pub fn evaluate(
         parameter_z,
         frechet,
         diversity_deg: diversity(&features),
+        motion: motion_metrics(
+            skeleton,
+            &a.positions,
+            &walk.frames,
+            &angles,
+            &a.cycles,
+            walk.frame_rate_hz,
+        ),
     })
 }
