@@ -46,6 +46,9 @@ pub struct GenEvalArgs {
     /// Switch off our generator's footskate cleanup (ablation).
     #[arg(long)]
     no_cleanup: bool,
+    /// Skip the identity measures (HMM and DTW), which take most of the time.
+    #[arg(long)]
+    skip_identity: bool,
     /// Output directory for report.md, report.json and one SVG per subject.
     #[arg(long)]
     out: PathBuf,
@@ -304,7 +307,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             }
             let mut hmm_hits = 0;
             let mut dtw_hits = 0;
-            for w in &walks {
+            for w in walks.iter().filter(|_| !args.skip_identity) {
                 let motion = to_motion(&subject.skeleton, w)?;
                 let x = extract_features(&motion, &subject.model.layout)?;
                 let scores: Vec<f64> = subjects
@@ -324,8 +327,10 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
                     .min_by(|a, b| a.1.total_cmp(&b.1));
                 dtw_hits += usize::from(nearest.map(|n| n.0) == Some(index));
             }
-            r.hmm_identity = Some(hmm_hits as f64 / walks.len() as f64);
-            r.dtw_identity = Some(dtw_hits as f64 / walks.len() as f64);
+            if !args.skip_identity {
+                r.hmm_identity = Some(hmm_hits as f64 / walks.len() as f64);
+                r.dtw_identity = Some(dtw_hits as f64 / walks.len() as f64);
+            }
             rows.push((
                 if method == Method::Paper {
                     "paper"

@@ -1,104 +1,82 @@
-//! Footskate cleanup after Kovar, Schreiner & Gleicher (2002): find footplants, move the root by a
-//! smoothed share of the planted feet's slide, hold each planted foot where it landed with leg IK
-//! that respects the joint ranges ([`super::leg_ik`]), ramp the correction in and out over
-//! neighbouring frames (smoothstep) and smooth it in time so it adds no jerk spike.
+//! Footskate cleanup: hold each stance foot where it stands with leg IK, leaving the root alone.
+//!
+//! Stance phases come from [`super::plants`] (height and speed with hysteresis, confirmed by the
+//! gait phase). During a stance the ball of the foot is held at the stance's mean position (and
+//! never below the ground); before and after, the correction fades out with a smoothstep over a
+//! ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
+//! never longer than half the gap to the foot's next stance. The root, and so the body's travel,
+//! is never moved: the legs alone absorb the correction ([`super::leg_ik`]), the angle
+//! corrections are smoothed in time and kept inside the joint ranges.
 
 use super::body::{Leg, Legs};
 use super::error::GenerationError;
 use super::joint_range::JointRanges;
 use super::leg_ik::LegRig;
-use super::metrics::CONTACT_HEIGHT_M;
-use super::root::RootWriter;
+use super::plants::stance_phases;
 use crate::mocap::{AngleUnit, Kinematics, MotionLayout, Skeleton};
 use nalgebra::Vector3;
+use std::ops::Range;
 
-/// Frames over which a correction fades in before and out after a plant.
-const BLEND_FRAMES: usize = 10;
-/// Shortest plant held.
-const MIN_PLANT_FRAMES: usize = 3;
-/// Share of the planted feet's slide taken up by moving the root.
-const ROOT_SHARE: f64 = 0.5;
-/// Smoothing of the root shift (frames).
-const ROOT_SIGMA: f64 = 6.0;
+/// Most speed a fading correction adds to the foot (m/s).
+pub const MAX_ADDED_SPEED_M_S: f64 = 0.25;
+/// Shortest fade (s).
+const MIN_FADE_S: f64 = 0.05;
 /// Smoothing of the IK angle corrections (frames).
-const CORRECTION_SIGMA: f64 = 2.5;
+const CORRECTION_SIGMA: f64 = 2.0;
+/// Largest slope of the smoothstep `3x² − 2x³` on `[0, 1]`.
+const SMOOTHSTEP_SLOPE: f64 = 1.5;
 
-/// One footplant: frames `start..end` of a leg held at `anchor` (ball of the foot).
-struct Plant {
-    start: usize,
-    end: usize,
-    anchor: Vector3<f64>,
-}
-
-/// Footplants of `leg`: runs of at least [`MIN_PLANT_FRAMES`] frames with the foot low, anchored
-/// at the ball's position in the middle of the run.
-fn plants(positions: &[Vec<Vector3<f64>>], leg: Leg, ground_m: f64) -> Vec<Plant> {
-    let n = positions.len();
-    let low: Vec<bool> = positions
-        .iter()
-        .map(|p| p[leg.ball_joint].y.min(p[leg.toe_joint].y) - ground_m < CONTACT_HEIGHT_M)
-        .collect();
-    let mut out = Vec::new();
-    let mut t = 0;
-    while t < n {
-        if !low[t] {
-            t += 1;
-            continue;
-        }
-        let start = t;
-        while t < n && low[t] {
-            t += 1;
-        }
-        if t - start >= MIN_PLANT_FRAMES {
-            out.push(Plant {
-                start,
-                end: t,
-                anchor: positions[(start + t) / 2][leg.ball_joint],
-            });
-        }
-    }
-    out
-}
-
-/// Smoothstep weight of a frame `b` frames outside a plant (1 at the plant, 0 after the ramp).
-fn ramp(b: usize) -> f64 {
-    let x = 1.0 - b as f64 / (BLEND_FRAMES + 1) as f64;
+/// Smoothstep weight `b` frames into a fade of `length` frames (1 next to the stance, 0 after).
+fn fade(b: usize, length: usize) -> f64 {
+    let x = 1.0 - b as f64 / (length + 1) as f64;
     x * x * (3.0 - 2.0 * x)
 }
 
-/// Per frame of `leg`: the weight and the offset that would put its ball where it should be (the
-/// plant's anchor horizontally, not below the ground), ramped in and out around each plant.
+/// Frames a fade of a correction of `offset_m` needs so it adds at most the allowed speed.
+fn fade_frames(offset_m: f64, frame_rate_hz: f64) -> usize {
+    let needed = SMOOTHSTEP_SLOPE * offset_m * frame_rate_hz / MAX_ADDED_SPEED_M_S;
+    (needed.ceil() as usize).max((MIN_FADE_S * frame_rate_hz).ceil() as usize)
+}
+
+/// Per frame of `leg`: the weighted offset that moves its ball where it should be.
 fn targets(
     positions: &[Vec<Vector3<f64>>],
     leg: Leg,
+    stances: &[Range<usize>],
     ground_m: f64,
-) -> Vec<Option<(f64, Vector3<f64>)>> {
+    frame_rate_hz: f64,
+) -> Vec<Option<Vector3<f64>>> {
     let n = positions.len();
-    let mut target: Vec<Option<(f64, Vector3<f64>)>> = vec![None; n];
-    for plant in plants(positions, leg, ground_m) {
+    let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
+    let ball = |f: usize| positions[f][leg.ball_joint];
+    for (k, stance) in stances.iter().enumerate() {
+        let count = stance.len() as f64;
+        let mean = stance.clone().map(ball).sum::<Vector3<f64>>() / count;
         let offset_at = |f: usize| {
-            let ball = positions[f][leg.ball_joint];
-            Vector3::new(
-                plant.anchor.x - ball.x,
-                (ground_m - ball.y).max(0.0),
-                plant.anchor.z - ball.z,
-            )
+            let b = ball(f);
+            Vector3::new(mean.x - b.x, (ground_m - b.y).max(0.0), mean.z - b.z)
         };
-        for (f, slot) in target
-            .iter_mut()
-            .enumerate()
-            .take(plant.end)
-            .skip(plant.start)
-        {
-            *slot = Some((1.0, offset_at(f)));
+        for f in stance.clone() {
+            target[f] = Some(offset_at(f));
         }
-        for b in 1..=BLEND_FRAMES {
-            let w = ramp(b);
-            if plant.start >= b && target[plant.start - b].is_none() {
-                target[plant.start - b] = Some((w, offset_at(plant.start)));
-            }
-            if plant.end - 1 + b < n && target[plant.end - 1 + b].is_none() {
-                target[plant.end - 1 + b] = Some((w, offset_at(plant.end - 1)));
+        // Fades never reach past half of the gap to the neighbouring stances.
+        let before_gap = k.checked_sub(1).map_or(stance.start, |j| {
+            (stance.start - stances[j].end) / 2
+        });
+        let after_gap = stances
+            .get(k + 1)
+            .map_or(n - stance.end, |next| (next.start - stance.end) / 2);
+        for (edge, gap, forward) in [
+            (stance.start, before_gap, false),
+            (stance.end - 1, after_gap, true),
+        ] {
+            let offset = offset_at(edge);
+            let length = fade_frames(offset.norm(), frame_rate_hz).min(gap);
+            for b in 1..=length {
+                let f = if forward { edge + b } else { edge - b };
+                if f < n && target[f].is_none() {
+                    target[f] = Some(offset * fade(b, length));
+                }
             }
         }
     }
@@ -125,59 +103,21 @@ fn smooth(values: &[f64], sigma: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Shifts the root horizontally by a smoothed share of the planted feet's slide, so the legs
-/// need less IK (Kovar et al.'s root adjustment).
-fn adjust_root(
-    kinematics: &Kinematics,
-    legs: &Legs,
-    root: &RootWriter,
-    ground_m: f64,
-    frames: &mut [Vec<f64>],
-) {
-    let positions: Vec<Vec<Vector3<f64>>> = frames
-        .iter()
-        .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
-        .collect();
-    let n = frames.len();
-    let mut sum = vec![Vector3::zeros(); n];
-    let mut weight = vec![0.0; n];
-    for leg in legs.both() {
-        for (f, slot) in targets(&positions, leg, ground_m).iter().enumerate() {
-            if let Some((w, offset)) = slot {
-                sum[f] += *w * Vector3::new(offset.x, 0.0, offset.z);
-                weight[f] += *w;
-            }
-        }
-    }
-    let wanted: Vec<Vector3<f64>> = sum
-        .iter()
-        .zip(&weight)
-        .map(|(s, w)| s / w.max(1.0) * ROOT_SHARE)
-        .collect();
-    let x = smooth(&wanted.iter().map(|v| v.x).collect::<Vec<_>>(), ROOT_SIGMA);
-    let z = smooth(&wanted.iter().map(|v| v.z).collect::<Vec<_>>(), ROOT_SIGMA);
-    for (f, frame) in frames.iter_mut().enumerate() {
-        let shift = Vector3::new(x[f], 0.0, z[f]);
-        if shift.iter().all(|v| v.is_finite()) {
-            *frame = root.translated(frame, &shift);
-        }
-    }
-}
-
-/// Holds planted feet in place, in place on `frames` (canonical layout, degrees): shifts the root
-/// by part of the slide, solves two-bone leg IK on every frame near a plant, smooths the angle
-/// corrections over neighbouring frames and keeps the legs inside `ranges`.
+/// Holds stance feet in place, in place on `frames` (canonical layout, degrees): finds each
+/// foot's stance phases (`phase` is the cumulative gait phase per frame, if known), solves leg IK
+/// towards the held positions, smooths the angle corrections and keeps the legs inside `ranges`.
+/// The root channels are not touched.
 pub fn clean_footskate(
     skeleton: &Skeleton,
     layout: &MotionLayout,
     ground_m: f64,
     ranges: &JointRanges,
+    frame_rate_hz: f64,
+    phase: Option<&[f64]>,
     frames: &mut [Vec<f64>],
 ) -> Result<(), GenerationError> {
     let legs = Legs::find(skeleton)?;
     let kinematics = Kinematics::new(skeleton, layout);
-    let root = RootWriter::new(skeleton, layout);
-    adjust_root(&kinematics, &legs, &root, ground_m, frames);
     let positions: Vec<Vec<Vector3<f64>>> = frames
         .iter()
         .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
@@ -189,9 +129,13 @@ pub fn clean_footskate(
             continue;
         };
         channels.extend(rig.channels);
-        for (f, slot) in targets(&positions, leg, ground_m).iter().enumerate() {
-            let Some((w, offset)) = slot else { continue };
-            let wanted_ball = positions[f][leg.ball_joint] + offset * *w;
+        let stances = stance_phases(&positions, leg, ground_m, frame_rate_hz, phase);
+        for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz)
+            .iter()
+            .enumerate()
+        {
+            let Some(offset) = slot else { continue };
+            let wanted_ball = positions[f][leg.ball_joint] + offset;
             rig.solve(&kinematics, &wanted_ball, &mut frames[f]);
         }
     }
@@ -211,4 +155,21 @@ pub fn clean_footskate(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fade_adds_at_most_the_allowed_speed() {
+        for offset in [0.01, 0.05, 0.2] {
+            let rate = 120.0;
+            let length = fade_frames(offset, rate);
+            let steepest = (0..=length)
+                .map(|b| (fade(b, length) - fade(b + 1, length)).abs() * offset * rate)
+                .fold(0.0, f64::max);
+            assert!(steepest <= MAX_ADDED_SPEED_M_S + 1e-9, "{offset}: {steepest}");
+        }
+    }
 }

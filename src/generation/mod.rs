@@ -16,6 +16,7 @@ pub mod metrics;
 mod paper;
 mod phase;
 mod picture;
+mod plants;
 mod root;
 mod semi_markov;
 mod style;

@@ -9,7 +9,8 @@
 //!    (the last cycle blends into the first), then softly clamped into the subject's range ([`super::joint_range`]).
 //! 3. The root's height and tilt come from the cycle; its heading-frame velocity and turn rate
 //!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
-//! 4. Footplants are found and held in place by two-bone leg IK ([`super::footskate`]).
+//! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
+//!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
 
 use super::error::GenerationError;
 use super::footskate::clean_footskate;
@@ -147,11 +148,18 @@ pub fn generate(
         for f in &frames[..margin] {
             extended.push(root_writer.translated(f, &shift));
         }
+        let extended_phase: Vec<f64> = (total - margin..total)
+            .chain(0..total)
+            .chain(0..margin)
+            .map(|f| phase[f])
+            .collect();
         clean_footskate(
             input.skeleton,
             &layout,
             style.ground_m,
             &ranges,
+            style.frame_rate_hz,
+            Some(&extended_phase),
             &mut extended,
         )?;
         for (frame, cleaned) in frames.iter_mut().zip(&extended[margin..]) {
