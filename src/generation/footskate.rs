@@ -1,8 +1,9 @@
 //! Footskate cleanup: hold each stance foot where it stands with leg IK, leaving the root alone.
 //!
 //! Stance phases come from [`super::plants`] (height and speed with hysteresis, confirmed by the
-//! gait phase). During a stance the ball of the foot is held at the stance's mean position (and
-//! never below the ground); before and after, the correction fades out with a smoothstep over a
+//! gait phase). During a stance the ball of the foot is held at the stance's mean position; in
+//! every frame a foot whose ball or toe tip is below the ground is lifted out of it (with a short
+//! fade); before and after, the correction fades out with a smoothstep over a
 //! ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
 //! never longer than half the gap to the foot's next stance. The root, and so the body's travel,
 //! is never moved: the legs alone absorb the correction ([`super::leg_ik`]), the angle
@@ -49,12 +50,16 @@ fn targets(
     let n = positions.len();
     let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
     let ball = |f: usize| positions[f][leg.ball_joint];
+    // How far the lower of ball and toe tip is below the ground.
+    let depth = |f: usize| {
+        (ground_m - positions[f][leg.ball_joint].y.min(positions[f][leg.toe_joint].y)).max(0.0)
+    };
     for (k, stance) in stances.iter().enumerate() {
         let count = stance.len() as f64;
         let mean = stance.clone().map(ball).sum::<Vector3<f64>>() / count;
         let offset_at = |f: usize| {
             let b = ball(f);
-            Vector3::new(mean.x - b.x, (ground_m - b.y).max(0.0), mean.z - b.z)
+            Vector3::new(mean.x - b.x, depth(f), mean.z - b.z)
         };
         for f in stance.clone() {
             target[f] = Some(offset_at(f));
@@ -78,6 +83,17 @@ fn targets(
                     target[f] = Some(offset * fade(b, length));
                 }
             }
+        }
+    }
+    // Lift the foot out of the ground in every frame, with a fade that dominates the depth.
+    let lift_fade = fade_frames(0.0, frame_rate_hz);
+    for f in 0..n {
+        let lift = (f.saturating_sub(lift_fade)..(f + lift_fade + 1).min(n))
+            .map(|g| depth(g) * fade(f.abs_diff(g), lift_fade))
+            .fold(0.0, f64::max);
+        if lift > 0.0 {
+            let slot = target[f].get_or_insert_with(Vector3::zeros);
+            slot.y = slot.y.max(lift);
         }
     }
     target

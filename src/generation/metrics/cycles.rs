@@ -1,4 +1,4 @@
-//! Gait cycles cut at left-foot contact onsets: gait parameters and phase-normalised cycle features.
+//! Gait cycles cut at left-foot stance onsets: gait parameters and phase-normalised cycle features.
 
 use super::contact::{Contacts, horizontal};
 use crate::generation::body::Legs;
@@ -53,12 +53,20 @@ impl GaitParameters {
     ];
 }
 
-/// Frame ranges `[start, end)` of the cycles between consecutive left contact onsets, dropping
-/// cycles shorter than `min_frames` (contact flicker).
-pub fn cycle_ranges(contacts: &Contacts, min_frames: usize) -> Vec<(usize, usize)> {
+/// Frame ranges `[start, end)` of the cycles between consecutive left stance onsets, dropping
+/// cycles shorter than `min_frames`. A stance is a contact run of at least `min_stance_frames`:
+/// shorter runs are a swinging foot passing close to the ground (toe clearance in mid-swing is a
+/// centimetre or two) or contact flicker, not a step.
+pub fn cycle_ranges(
+    contacts: &Contacts,
+    min_frames: usize,
+    min_stance_frames: usize,
+) -> Vec<(usize, usize)> {
     let left = &contacts.contact[0];
-    let onsets: Vec<usize> = (1..left.len())
+    let n = left.len();
+    let onsets: Vec<usize> = (1..n)
         .filter(|&t| left[t] && !left[t - 1])
+        .filter(|&t| left[t..].iter().take_while(|&&c| c).count() >= min_stance_frames)
         .collect();
     onsets
         .windows(2)
@@ -140,7 +148,9 @@ mod tests {
             heights: [vec![0.0; 13], vec![0.0; 13]],
             contact: [left, vec![false; 13]],
         };
-        assert_eq!(cycle_ranges(&contacts, 2), vec![(1, 6), (6, 11)]);
-        assert_eq!(cycle_ranges(&contacts, 6), vec![]);
+        assert_eq!(cycle_ranges(&contacts, 2, 1), vec![(1, 6), (6, 11)]);
+        assert_eq!(cycle_ranges(&contacts, 6, 1), vec![]);
+        // Only runs of 3 frames count as stances: the onset at 1 (2 frames) is dropped.
+        assert_eq!(cycle_ranges(&contacts, 2, 3), vec![(6, 11)]);
     }
 }

@@ -41,6 +41,8 @@ use serde::{Deserialize, Serialize};
 
 /// Shortest cycle counted, in frames (shorter ones are contact flicker).
 const MIN_CYCLE_FRAMES: usize = 40;
+/// Shortest contact run that starts a cycle, in seconds (a swing foot skimming the ground is shorter).
+const MIN_STANCE_S: f64 = 0.25;
 /// Principal components of the cycle features.
 const PCA_COMPONENTS: usize = 5;
 
@@ -171,6 +173,7 @@ struct Analysed {
 }
 
 fn analyse(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames, ground_m: f64) -> Analysed {
+    let min_stance_frames = (MIN_STANCE_S * walk.frame_rate_hz).round().max(1.0) as usize;
     let mut positions = Vec::with_capacity(walk.frames.len());
     let mut headings: Vec<f64> = Vec::with_capacity(walk.frames.len());
     for frame in &walk.frames {
@@ -185,7 +188,7 @@ fn analyse(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames, ground_m: f6
         positions.push(pose.positions);
     }
     let contacts = contacts(&positions, legs, ground_m);
-    let cycles = cycle_ranges(&contacts, MIN_CYCLE_FRAMES);
+    let cycles = cycle_ranges(&contacts, MIN_CYCLE_FRAMES, min_stance_frames);
     Analysed {
         positions,
         headings,
