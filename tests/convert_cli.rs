@@ -53,3 +53,26 @@ fn convert_writes_every_format() {
     let frame: Vec<[f64; 3]> = serde_json::from_str(lines[101]).unwrap();
     assert_eq!(frame, json.frames[100]);
 }
+
+#[test]
+fn a_closed_pipe_ends_convert_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .args(["convert", "--to", "ndjson", "--asf"])
+        .arg(common::asf_path("07"))
+        .arg(common::amc_path("07", "01"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away before reading anything, as `| head -0` would.
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    assert!(
+        output.status.success(),
+        "status {:?}: {}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(output.stderr.is_empty(), "{}", String::from_utf8_lossy(&output.stderr));
+}

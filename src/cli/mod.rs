@@ -51,7 +51,17 @@ enum Command {
     Openapi(serve::OpenApiArgs),
 }
 
-/// Parses the command line, runs the command, and maps failure to exit code 1.
+/// Whether `error` was caused by writing to a pipe whose reader has closed it.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Parses the command line, runs the command, and maps failure to exit code 1 (a closed output
+/// pipe is not a failure).
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -69,6 +79,8 @@ pub fn run() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader went away (`gaitkeeper convert … | head`): a normal end for a CLI.
+        Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
             ExitCode::FAILURE

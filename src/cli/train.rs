@@ -92,7 +92,13 @@ impl TrainArgs {
 
 /// Runs `train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let subject = args.subject.clone().unwrap_or_default();
+    // Without `--subject`, the model file's name is the id (`m35.json` → `m35`).
+    let subject = args.subject.clone().unwrap_or_else(|| {
+        args.out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
     let config = args.config();
     let model = if let Some(path) = &args.features {
         let sequences = read_sequences(path, &args.lengths)?;
