@@ -1,10 +1,10 @@
 //! `gaitkeeper gen-eval`: real walks vs the paper's generator vs ours, per subject, on every
 //! generation metric, with identity preservation by two recognisers; Markdown, JSON and SVG out.
 
+use super::gen_eval_viewer;
 use anyhow::{Context, Result};
 use clap::Args;
 use gaitkeeper::features::extract_features;
-use super::gen_eval_viewer;
 use gaitkeeper::generation::metrics::{
     Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
     position_windows,
@@ -341,7 +341,10 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             ));
         }
         write_subject_markdown(&mut markdown, subject, &reference, &rows);
-        let kinematics = Kinematics::new(&subject.skeleton, &MotionLayout::for_skeleton(&subject.skeleton));
+        let kinematics = Kinematics::new(
+            &subject.skeleton,
+            &MotionLayout::for_skeleton(&subject.skeleton),
+        );
         let windows = |walks: &mut dyn Iterator<Item = &WalkFrames>| -> Vec<Vec<Vec<f64>>> {
             walks
                 .map(|w| position_windows(&kinematics, &w.frames, w.frame_rate_hz))

@@ -20,6 +20,6 @@ pub use protocols::{
 };
 pub use rates::{McNemar, Proportion};
 pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};
-pub use svg::{Axes, Series, line_chart};
 pub use split::{Method, RankBy, Split, SplitScores, run_split};
+pub use svg::{Axes, Series, line_chart};
 pub use verification::{OperatingPoint, Verification, operating_point};

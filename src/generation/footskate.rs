@@ -52,7 +52,11 @@ fn targets(
     let ball = |f: usize| positions[f][leg.ball_joint];
     // How far the lower of ball and toe tip is below the ground.
     let depth = |f: usize| {
-        (ground_m - positions[f][leg.ball_joint].y.min(positions[f][leg.toe_joint].y)).max(0.0)
+        (ground_m
+            - positions[f][leg.ball_joint]
+                .y
+                .min(positions[f][leg.toe_joint].y))
+        .max(0.0)
     };
     for (k, stance) in stances.iter().enumerate() {
         let count = stance.len() as f64;
@@ -65,9 +69,9 @@ fn targets(
             target[f] = Some(offset_at(f));
         }
         // Fades never reach past half of the gap to the neighbouring stances.
-        let before_gap = k.checked_sub(1).map_or(stance.start, |j| {
-            (stance.start - stances[j].end) / 2
-        });
+        let before_gap = k
+            .checked_sub(1)
+            .map_or(stance.start, |j| (stance.start - stances[j].end) / 2);
         let after_gap = stances
             .get(k + 1)
             .map_or(n - stance.end, |next| (next.start - stance.end) / 2);
@@ -185,7 +189,10 @@ mod tests {
             let steepest = (0..=length)
                 .map(|b| (fade(b, length) - fade(b + 1, length)).abs() * offset * rate)
                 .fold(0.0, f64::max);
-            assert!(steepest <= MAX_ADDED_SPEED_M_S + 1e-9, "{offset}: {steepest}");
+            assert!(
+                steepest <= MAX_ADDED_SPEED_M_S + 1e-9,
+                "{offset}: {steepest}"
+            );
         }
     }
 }

@@ -73,7 +73,11 @@ pub struct MotionMetrics {
 pub fn watched_joints(skeleton: &Skeleton) -> Vec<(String, usize)> {
     WATCHED_JOINTS
         .iter()
-        .filter_map(|(label, bone)| skeleton.bone_index(bone).map(|b| (label.to_string(), b + 1)))
+        .filter_map(|(label, bone)| {
+            skeleton
+                .bone_index(bone)
+                .map(|b| (label.to_string(), b + 1))
+        })
         .collect()
 }
 
@@ -184,7 +188,8 @@ pub fn rom_spread(cycles: &[Vec<f64>], floor_deg: f64) -> Vec<(f64, f64)> {
         .map(|c| {
             let n = cycles.len() as f64;
             let mean = cycles.iter().map(|r| r[c]).sum::<f64>() / n;
-            let var = cycles.iter().map(|r| (r[c] - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            let var =
+                cycles.iter().map(|r| (r[c] - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
             (mean, var.sqrt().max(floor_deg))
         })
         .collect()

@@ -81,7 +81,10 @@ fn flatten(side: &[Vec<Vec<f64>>], class: usize, offset: usize) -> Vec<(usize, u
 
 /// Leave-one-walk-out 1-NN accuracy at telling `generated` windows from `real` ones, each given as
 /// windows per walk; `None` unless both sides have windows from at least two walks.
-pub fn nearest_neighbour_accuracy(real: &[Vec<Vec<f64>>], generated: &[Vec<Vec<f64>>]) -> Option<f64> {
+pub fn nearest_neighbour_accuracy(
+    real: &[Vec<Vec<f64>>],
+    generated: &[Vec<Vec<f64>>],
+) -> Option<f64> {
     let walks_with_windows = |side: &[Vec<Vec<f64>>]| side.iter().filter(|w| !w.is_empty()).count();
     if walks_with_windows(real) < 2 || walks_with_windows(generated) < 2 {
         return None;
@@ -92,7 +95,11 @@ pub fn nearest_neighbour_accuracy(real: &[Vec<Vec<f64>>], generated: &[Vec<Vec<f
     let keep = real_all.len().min(generated_all.len());
     let mut pool: Vec<(usize, usize, &Vec<f64>)> = Vec::with_capacity(2 * keep);
     for side in [&real_all, &generated_all] {
-        pool.extend(even_subsample(side.len(), keep).into_iter().map(|i| side[i]));
+        pool.extend(
+            even_subsample(side.len(), keep)
+                .into_iter()
+                .map(|i| side[i]),
+        );
     }
     let correct = pool
         .iter()

@@ -58,7 +58,11 @@ pub struct Paired {
 }
 
 impl Paired {
-    fn of(real: &[WalkMetrics], generated: &[WalkMetrics], f: impl Fn(&WalkMetrics) -> f64) -> Self {
+    fn of(
+        real: &[WalkMetrics],
+        generated: &[WalkMetrics],
+        f: impl Fn(&WalkMetrics) -> f64,
+    ) -> Self {
         Paired {
             real: Spread::of(real.iter().map(&f)),
             generated: Spread::of(generated.iter().map(&f)),
@@ -164,7 +168,13 @@ impl ViewerComparison {
         let layout = MotionLayout::for_skeleton(skeleton);
         let joints: Vec<String> = real
             .first()
-            .map(|w| w.motion.joint_speeds.iter().map(|j| j.joint.clone()).collect())
+            .map(|w| {
+                w.motion
+                    .joint_speeds
+                    .iter()
+                    .map(|j| j.joint.clone())
+                    .collect()
+            })
             .unwrap_or_default();
         let per_joint = |f: fn(&super::JointSpeed) -> f64| -> Vec<(String, Paired)> {
             joints
@@ -285,7 +295,8 @@ impl ViewerComparison {
             ("ROM within 2 SD", self.rom_dofs_outside.1 == 0),
             (
                 "two-sample ≤ 0.65",
-                self.two_sample_accuracy.is_some_and(|a| a <= TWO_SAMPLE_AIM),
+                self.two_sample_accuracy
+                    .is_some_and(|a| a <= TWO_SAMPLE_AIM),
             ),
         ];
         checks

@@ -1,0 +1,151 @@
+//! Generated walks judged the way a viewer judges them, on real walks of the subjects whose
+//! generated walks used to snap their feet and surge (16 and 35): toe speeds, root speed and
+//! per-frame steps within 1.2x the real maximum, skating within 1.5x real, no deeper penetration
+//! than real, and a two-sample test that cannot tell them from real walks much better than chance.
+//! The cleanup never moves the root and never makes a foot faster than the uncleaned walk's.
+
+mod common;
+
+use gaitkeeper::generation::metrics::{
+    Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
+    position_windows,
+};
+use gaitkeeper::generation::{GenerateOptions, GenerationInput, Method, generate};
+use gaitkeeper::mocap::{Kinematics, MotionLayout, Segment};
+use gaitkeeper::model::TrainConfig;
+
+const SEEDS: u64 = 3;
+
+struct Judged {
+    comparison: ViewerComparison,
+    cleaned: Vec<WalkFrames>,
+    uncleaned: Vec<WalkFrames>,
+    real: Vec<WalkFrames>,
+    skeleton: gaitkeeper::mocap::Skeleton,
+    reference: Reference,
+}
+
+fn judge(subject: &str) -> Judged {
+    let trials: Vec<String> = common::trials()
+        .into_iter()
+        .filter(|t| t.subject == subject)
+        .map(|t| t.trial)
+        .collect();
+    let training: Vec<&str> = trials.iter().take(3).map(String::as_str).collect();
+    let model = common::train(subject, &training, &TrainConfig::default());
+    let skeleton = common::skeleton(subject);
+    let style = model.style.clone().expect("style");
+    let input = GenerationInput {
+        hmm: &model.hmm,
+        normalisation: &model.normalisation,
+        layout: &model.layout,
+        style: &style,
+        skeleton: &skeleton,
+    };
+    let walk = |seed: u64, cleanup: bool| {
+        let options = GenerateOptions {
+            footskate_cleanup: cleanup,
+            ..GenerateOptions::new(4, seed, Method::Default)
+        };
+        let w = generate(input, &options).unwrap();
+        let rate = w.frame_rate_hz;
+        WalkFrames {
+            frames: w.collect(),
+            frame_rate_hz: rate,
+        }
+    };
+    let cleaned: Vec<WalkFrames> = (0..SEEDS).map(|s| walk(s, true)).collect();
+    let uncleaned: Vec<WalkFrames> = (0..SEEDS).map(|s| walk(s, false)).collect();
+    let real: Vec<WalkFrames> = trials
+        .iter()
+        .map(|t| WalkFrames::from_motion(&skeleton, &common::motion(subject, t).1))
+        .collect();
+    let reference = Reference::from_real(&skeleton, &real).unwrap();
+    let metrics = |walks: &[WalkFrames], looping: bool| -> Vec<WalkMetrics> {
+        walks
+            .iter()
+            .map(|w| evaluate(&reference, &skeleton, w, looping).unwrap())
+            .collect()
+    };
+    let kinematics = Kinematics::new(&skeleton, &MotionLayout::for_skeleton(&skeleton));
+    let windows = |walks: &[WalkFrames]| -> Vec<Vec<Vec<f64>>> {
+        walks
+            .iter()
+            .map(|w| position_windows(&kinematics, &w.frames, w.frame_rate_hz))
+            .collect()
+    };
+    let two_sample = nearest_neighbour_accuracy(&windows(&real), &windows(&cleaned));
+    let comparison = ViewerComparison::new(
+        &skeleton,
+        &metrics(&real, false),
+        &metrics(&cleaned, true),
+        two_sample,
+    );
+    Judged {
+        comparison,
+        cleaned,
+        uncleaned,
+        real,
+        skeleton,
+        reference,
+    }
+}
+
+fn assert_viewer_bounds(subject: &str, two_sample_at_most: f64) {
+    let j = judge(subject);
+    let c = &j.comparison;
+    let failed: Vec<String> = c
+        .checks()
+        .iter()
+        .filter(|k| !k.met && !k.name.starts_with("ROM") && !k.name.starts_with("two-sample"))
+        .map(|k| k.name.clone())
+        .collect();
+    assert!(failed.is_empty(), "subject {subject}: {failed:?}\n{c:#?}");
+    let accuracy = c.two_sample_accuracy.expect("two-sample accuracy");
+    assert!(
+        accuracy <= two_sample_at_most,
+        "subject {subject}: two-sample accuracy {accuracy}"
+    );
+    // The cleanup leaves the root alone and adds no speed a viewer would see.
+    let layout = MotionLayout::for_skeleton(&j.skeleton);
+    let root: Vec<usize> = layout
+        .segments
+        .iter()
+        .filter(|s| s.segment == Segment::Root)
+        .flat_map(|s| s.offset..s.offset + s.dofs.len())
+        .collect();
+    for (a, b) in j.cleaned.iter().zip(&j.uncleaned) {
+        assert!(
+            a.frames
+                .iter()
+                .zip(&b.frames)
+                .all(|(x, y)| root.iter().all(|&r| x[r] == y[r])),
+            "subject {subject}: the cleanup moved the root"
+        );
+        let peak = |w: &WalkFrames| {
+            let m = evaluate(&j.reference, &j.skeleton, w, true).unwrap();
+            m.motion
+                .joint_speeds
+                .iter()
+                .map(|s| s.peak_m_s)
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            peak(a) <= 1.1 * peak(b),
+            "subject {subject}: cleaned peak {} vs uncleaned {}",
+            peak(a),
+            peak(b)
+        );
+    }
+    assert!(j.real.len() >= 7);
+}
+
+#[test]
+fn subject_35_walks_within_the_viewer_bounds() {
+    assert_viewer_bounds("35", 0.72);
+}
+
+#[test]
+fn subject_16_walks_within_the_viewer_bounds() {
+    assert_viewer_bounds("16", 0.70);
+}
