@@ -91,13 +91,13 @@ fn targets(
     }
     // Lift the foot out of the ground in every frame, with a fade that dominates the depth.
     let lift_fade = fade_frames(0.0, frame_rate_hz);
-    for f in 0..n {
+    for (f, slot) in target.iter_mut().enumerate() {
         let lift = (f.saturating_sub(lift_fade)..(f + lift_fade + 1).min(n))
             .map(|g| depth(g) * fade(f.abs_diff(g), lift_fade))
             .fold(0.0, f64::max);
         if lift > 0.0 {
-            let slot = target[f].get_or_insert_with(Vector3::zeros);
-            slot.y = slot.y.max(lift);
+            let offset = slot.get_or_insert_with(Vector3::zeros);
+            offset.y = offset.y.max(lift);
         }
     }
     target
