@@ -150,7 +150,8 @@ mod tests {
         };
         assert_eq!(cycle_ranges(&contacts, 2, 1), vec![(1, 6), (6, 11)]);
         assert_eq!(cycle_ranges(&contacts, 6, 1), vec![]);
-        // Only runs of 3 frames count as stances: the onset at 1 (2 frames) is dropped.
-        assert_eq!(cycle_ranges(&contacts, 2, 3), vec![(6, 11)]);
+        // Only runs of 3 frames count as stances: the onsets at 1 and 11 (2 frames) are dropped,
+        // so no cycle is left.
+        assert_eq!(cycle_ranges(&contacts, 2, 3), vec![]);
     }
 }
