@@ -27,6 +27,7 @@ pub use protocols::{
 pub use rates::{McNemar, Proportion};
 pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};
 pub use split::{Method, RankBy, Split, SplitScores, run_split};
+pub use svg::{Axes, Series, line_chart};
 pub use verification::{OperatingPoint, Verification, operating_point};
 pub use wide_gallery::{
     VerificationSummary, WideGallery, WideResult, read_wide_manifest, wide_gallery,
