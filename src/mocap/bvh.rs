@@ -10,12 +10,27 @@
 //! around its dof rotations) re-decomposed to `Z·Y·X` Euler angles. Bones without dofs (`lhipjoint`,
 //! `rhipjoint`) become joints whose channels are always 0.
 
+//!
+//! Reading is strict (every error with its line and column) and bounded by [`super::ReadOptions`];
+//! a file read becomes a [`BvhCapture`]: its hierarchy as an Acclaim [`super::Skeleton`] (the rig)
+//! and its frames as a [`super::Motion`], so BVH walks go wherever ASF and AMC ones go.
+
 mod error;
 mod euler;
+mod frames;
+mod hierarchy;
 mod reader;
+mod rig;
+mod t_pose;
+mod units;
+mod words;
 mod writer;
 
 pub use error::BvhError;
 pub use euler::{euler_angles, unwrap_towards};
-pub use reader::{Bvh, BvhChannel, BvhJoint, BvhPose, parse_bvh_str};
+pub use hierarchy::{Bvh, BvhChannel, BvhJoint, BvhPose};
+pub use reader::{parse_bvh, parse_bvh_str};
+pub use rig::BvhCapture;
+pub use t_pose::starts_with_t_pose;
+pub use units::{LengthUnit, judge_length_unit};
 pub use writer::{BvhWriter, write_bvh};

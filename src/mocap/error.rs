@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-/// What was wrong with an ASF or AMC input.
+/// What was wrong with an ASF, AMC or BVH input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseErrorKind {
     /// The input could not be read.
@@ -101,6 +101,20 @@ pub enum ParseErrorKind {
     /// A value that is NaN or infinite.
     #[error("non-finite value `{found}` for {what}")]
     NonFinite { what: String, found: String },
+    /// A BVH hierarchy with more joints than the reader allows.
+    #[error("more than the limit of {limit} joints")]
+    TooManyJoints { limit: usize },
+    /// A BVH hierarchy with more channels per frame than the reader allows.
+    #[error("more than the limit of {limit} channels per frame")]
+    TooManyChannels { limit: usize },
+    /// A BVH channel name other than X/Y/Z position or rotation.
+    #[error(
+        "unknown channel `{token}` (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)"
+    )]
+    UnknownChannel { token: String },
+    /// BVH channels that do not make a rig: a repeated axis, or translation below the root.
+    #[error("joint `{joint}`: {reason}")]
+    BadChannels { joint: String, reason: String },
 }
 
 impl ParseErrorKind {
@@ -135,6 +149,10 @@ impl ParseErrorKind {
             ParseErrorKind::IncompleteFrame { .. } => "incomplete-frame",
             ParseErrorKind::NoFrames => "no-frames",
             ParseErrorKind::NonFinite { .. } => "non-finite",
+            ParseErrorKind::TooManyJoints { .. } => "too-many-joints",
+            ParseErrorKind::TooManyChannels { .. } => "too-many-channels",
+            ParseErrorKind::UnknownChannel { .. } => "unknown-channel",
+            ParseErrorKind::BadChannels { .. } => "bad-channels",
         }
     }
 }

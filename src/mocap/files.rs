@@ -1,7 +1,8 @@
-//! Reading ASF and AMC files from disk, plain or gzip-compressed.
+//! Reading ASF, AMC and BVH files from disk, plain or gzip-compressed.
 
 use super::amc::parse_amc;
 use super::asf::parse_asf;
+use super::bvh::{BvhCapture, parse_bvh};
 use super::error::ParseError;
 use super::gzip::maybe_decompress;
 use super::motion::Motion;
@@ -50,5 +51,12 @@ pub fn read_amc_file(
     options: &ReadOptions,
 ) -> Result<Motion, MocapError> {
     parse_amc(open(path)?, skeleton, options)
+        .map_err(|e| MocapError::Parse(e.in_source(file_name(path))))
+}
+
+/// Reads a BVH file (gzip or plain) as its rig and motion.
+pub fn read_bvh_file(path: &Path, options: &ReadOptions) -> Result<BvhCapture, MocapError> {
+    parse_bvh(open(path)?, options)
+        .map(|bvh| bvh.to_capture())
         .map_err(|e| MocapError::Parse(e.in_source(file_name(path))))
 }

@@ -1,4 +1,4 @@
-//! Acclaim motion capture: ASF skeletons, AMC motions, and forward kinematics.
+//! Motion capture: ASF skeletons, AMC motions, BVH captures, and forward kinematics.
 
 mod amc;
 mod amc_writer;
@@ -19,7 +19,7 @@ pub use amc::{parse_amc, parse_amc_str};
 pub use amc_writer::{AmcWriter, write_amc};
 pub use asf::{parse_asf, parse_asf_str};
 pub use error::{ParseError, ParseErrorKind};
-pub use files::{MocapError, read_amc_file, read_asf_file};
+pub use files::{MocapError, read_amc_file, read_asf_file, read_bvh_file};
 pub use gzip::maybe_decompress;
 pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};

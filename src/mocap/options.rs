@@ -15,6 +15,10 @@ pub struct ReadOptions {
     /// Most bytes of header comments kept (AMC `#` lines before the first frame, ASF
     /// `:documentation` lines), counting 24 bytes of bookkeeping per line. Default 1 MiB.
     pub max_comment_bytes: usize,
+    /// Most joints in a BVH hierarchy (`ROOT` and `JOINT`s). Default 512.
+    pub max_joints: usize,
+    /// Most channels per BVH frame. Default 3,072 (six per joint).
+    pub max_channels: usize,
     /// Drop a last frame that stops in the middle, with a warning, instead of failing. Default false.
     pub drop_incomplete_last_frame: bool,
 }
@@ -26,6 +30,8 @@ impl Default for ReadOptions {
             max_line_bytes: 64 * 1024,
             max_frames: 1_000_000,
             max_comment_bytes: 1024 * 1024,
+            max_joints: 512,
+            max_channels: 3072,
             drop_incomplete_last_frame: false,
         }
     }
@@ -53,6 +59,18 @@ impl ReadOptions {
     /// Sets [`ReadOptions::max_comment_bytes`].
     pub fn max_comment_bytes(mut self, bytes: usize) -> Self {
         self.max_comment_bytes = bytes;
+        self
+    }
+
+    /// Sets [`ReadOptions::max_joints`].
+    pub fn max_joints(mut self, joints: usize) -> Self {
+        self.max_joints = joints;
+        self
+    }
+
+    /// Sets [`ReadOptions::max_channels`].
+    pub fn max_channels(mut self, channels: usize) -> Self {
+        self.max_channels = channels;
         self
     }
 

@@ -90,3 +90,15 @@ pub fn train(subject: &str, trials: &[&str], config: &TrainConfig) -> SubjectMod
         .collect();
     train_subject(subject, &walks, config).expect("training")
 }
+
+/// `data/cmu-bvh/SS/SS_TT.bvh.gz`: Hahne's BVH conversion of the same trial.
+pub fn bvh_path(subject: &str, trial: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("data/cmu-bvh/{subject}/{subject}_{trial}.bvh.gz"))
+}
+
+/// The rig and motion of a shipped BVH conversion.
+pub fn bvh_capture(subject: &str, trial: &str) -> gaitkeeper::mocap::bvh::BvhCapture {
+    gaitkeeper::mocap::read_bvh_file(&bvh_path(subject, trial), &ReadOptions::default())
+        .expect("bvh")
+}

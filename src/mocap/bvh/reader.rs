@@ -1,285 +1,200 @@
-//! BVH reader: enough of the format to read our own files (and ordinary ones) back and pose them.
+//! Strict BVH reader: the hierarchy and frames, every error with its line and column, every size bounded.
+//!
+//! The header is read word by word (so `{` may share a line with a name, as some exporters write);
+//! after `Frame Time:` each non-blank line is one frame of exactly as many numbers as there are
+//! channels. Limits come from [`ReadOptions`]: input size, line length, joints, channels per frame
+//! and frames (the `Frames:` count is checked before anything is allocated for it).
 
-use super::error::BvhError;
-use crate::mocap::axis_rotation;
-use nalgebra::{Matrix3, Vector3};
+use super::frames::read_frames;
+use super::hierarchy::{Bvh, BvhChannel, BvhJoint};
+use super::words::{Word, Words};
+use crate::mocap::error::{ParseError, ParseErrorKind};
+use crate::mocap::lines::{LineReader, truncate_for_message};
+use crate::mocap::options::ReadOptions;
+use nalgebra::Vector3;
+use std::collections::HashSet;
+use std::io::BufRead;
 
-/// One channel of a BVH joint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BvhChannel {
-    /// Translation along axis 0, 1 or 2.
-    Position(usize),
-    /// Rotation about axis 0, 1 or 2, in degrees.
-    Rotation(usize),
-}
-
-/// One `ROOT` or `JOINT` of a BVH hierarchy.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BvhJoint {
-    /// Joint name.
-    pub name: String,
-    /// Parent joint index (`None` for the root).
-    pub parent: Option<usize>,
-    /// `OFFSET` from the parent joint, in the parent's frame.
-    pub offset: Vector3<f64>,
-    /// Channels in file order.
-    pub channels: Vec<BvhChannel>,
-    /// Index of the joint's first channel in a frame.
-    pub first_channel: usize,
-    /// `End Site` offset, when the joint has one.
-    pub end_site: Option<Vector3<f64>>,
-}
-
-/// A parsed BVH file: hierarchy and frames.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Bvh {
-    /// Joints in file (depth-first) order.
-    pub joints: Vec<BvhJoint>,
-    /// Seconds per frame.
-    pub frame_time_s: f64,
-    /// Number of frames.
-    pub frames: usize,
-    values: Vec<f64>,
-}
-
-/// Joint positions of one posed frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BvhPose {
-    /// Position of each joint, in file units.
-    pub joints: Vec<Vector3<f64>>,
-    /// Position of each joint's `End Site`, when it has one.
-    pub end_sites: Vec<Option<Vector3<f64>>>,
-}
-
-impl Bvh {
-    /// Channels per frame.
-    pub fn channel_count(&self) -> usize {
-        self.joints.iter().map(|j| j.channels.len()).sum()
-    }
-
-    /// The values of frame `index`, or `None` past the end.
-    pub fn frame(&self, index: usize) -> Option<&[f64]> {
-        let width = self.channel_count();
-        self.values.get(index * width..(index + 1) * width)
-    }
-
-    /// The index of the joint called `name`.
-    pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
-    }
-
-    /// Poses frame `index`: a joint's rotation is its channels composed left to right.
-    pub fn pose(&self, index: usize) -> Option<BvhPose> {
-        let frame = self.frame(index)?;
-        let mut positions: Vec<Vector3<f64>> = Vec::with_capacity(self.joints.len());
-        let mut rotations: Vec<Matrix3<f64>> = Vec::with_capacity(self.joints.len());
-        let mut end_sites = Vec::with_capacity(self.joints.len());
-        for joint in &self.joints {
-            let mut translation = joint.offset;
-            let mut local = Matrix3::identity();
-            for (k, channel) in joint.channels.iter().enumerate() {
-                let value = frame[joint.first_channel + k];
-                match *channel {
-                    BvhChannel::Position(axis) => translation[axis] += value,
-                    BvhChannel::Rotation(axis) => {
-                        local *= axis_rotation(axis, value.to_radians());
-                    }
-                }
-            }
-            let (position, rotation) = match joint.parent {
-                Some(parent) => (
-                    positions[parent] + rotations[parent] * translation,
-                    rotations[parent] * local,
-                ),
-                None => (translation, local),
-            };
-            end_sites.push(joint.end_site.map(|offset| position + rotation * offset));
-            positions.push(position);
-            rotations.push(rotation);
+/// Parses BVH text from any buffered reader.
+pub fn parse_bvh<R: BufRead>(reader: R, options: &ReadOptions) -> Result<Bvh, ParseError> {
+    let mut words = Words::new(LineReader::new(reader, options));
+    let joints = read_hierarchy(&mut words, options)?;
+    words.expect("MOTION")?;
+    words.expect("Frames:")?;
+    let frames_word = words.take("the frame count")?;
+    let frames = match frames_word.text.parse::<u64>() {
+        Ok(0) => return Err(frames_word.error(ParseErrorKind::NoFrames)),
+        Ok(n) if n > options.max_frames as u64 => {
+            return Err(frames_word.error(ParseErrorKind::TooManyFrames {
+                limit: options.max_frames,
+            }));
         }
-        Some(BvhPose {
-            joints: positions,
-            end_sites,
-        })
-    }
-}
-
-struct Tokens<'a> {
-    items: Vec<(usize, &'a str)>,
-    next: usize,
-}
-
-impl<'a> Tokens<'a> {
-    fn new(text: &'a str) -> Self {
-        let items = text
-            .lines()
-            .enumerate()
-            .flat_map(|(line, content)| content.split_whitespace().map(move |t| (line + 1, t)))
-            .collect();
-        Tokens { items, next: 0 }
-    }
-
-    fn line(&self) -> usize {
-        self.items
-            .get(self.next)
-            .or(self.items.last())
-            .map_or(1, |(line, _)| *line)
-    }
-
-    fn error(&self, message: impl Into<String>) -> BvhError {
-        BvhError::Syntax {
-            line: self.line(),
-            message: message.into(),
-        }
-    }
-
-    fn take(&mut self, what: &str) -> Result<&'a str, BvhError> {
-        let token = self
-            .items
-            .get(self.next)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| self.error(format!("unexpected end of file, expected {what}")))?;
-        self.next += 1;
-        Ok(token)
-    }
-
-    fn expect(&mut self, keyword: &str) -> Result<(), BvhError> {
-        let token = self.take(keyword)?;
-        if token.eq_ignore_ascii_case(keyword) {
-            Ok(())
-        } else {
-            self.next -= 1;
-            Err(self.error(format!("expected `{keyword}`, found `{token}`")))
-        }
-    }
-
-    fn number(&mut self, what: &str) -> Result<f64, BvhError> {
-        let token = self.take(what)?;
-        token
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| {
-                self.next -= 1;
-                self.error(format!("expected a number for {what}, found `{token}`"))
-            })
-    }
-
-    fn peek(&self) -> Option<&'a str> {
-        self.items.get(self.next).map(|(_, t)| *t)
-    }
-}
-
-/// Parses BVH text.
-pub fn parse_bvh_str(text: &str) -> Result<Bvh, BvhError> {
-    let mut tokens = Tokens::new(text);
-    tokens.expect("HIERARCHY")?;
-    tokens.expect("ROOT")?;
-    let mut joints = Vec::new();
-    let mut channel_count = 0;
-    parse_joint(&mut tokens, None, &mut joints, &mut channel_count)?;
-    tokens.expect("MOTION")?;
-    tokens.expect("Frames:")?;
-    let frames_value = tokens.number("the frame count")?;
-    if frames_value < 0.0 || frames_value.fract() != 0.0 {
-        return Err(tokens.error("the frame count must be a whole number"));
-    }
-    let frames = frames_value as usize;
-    tokens.expect("Frame")?;
-    tokens.expect("Time:")?;
-    let frame_time_s = tokens.number("the frame time")?;
+        Ok(n) => n as usize,
+        Err(_) => return Err(frames_word.unexpected("a whole number of frames")),
+    };
+    words.expect("Frame")?;
+    words.expect("Time:")?;
+    let time_word = words.take("the frame time")?;
+    let frame_time_s =
+        crate::mocap::lines::parse_number(&time_word.text, || "the frame time".to_string())
+            .map_err(|kind| time_word.error(kind))?;
     if frame_time_s <= 0.0 {
-        return Err(tokens.error("the frame time must be positive"));
+        return Err(time_word.unexpected("a positive frame time in seconds"));
     }
-    let expected = frames.saturating_mul(channel_count);
-    let mut values = Vec::with_capacity(expected.min(1 << 24));
-    while tokens.peek().is_some() {
-        values.push(tokens.number("a channel value")?);
+    if let Some(extra) = words.rest_of_line() {
+        return Err(extra.unexpected("the end of the line after the frame time"));
     }
-    if values.len() != expected {
-        return Err(BvhError::FrameWidth {
-            expected,
-            found: values.len(),
-        });
-    }
+    let read = read_frames(&mut words.lines, &joints, frames, options)?;
     Ok(Bvh {
         joints,
         frame_time_s,
-        frames,
-        values,
+        frames: read.frames,
+        values: read.values,
+        first_frame_line: read.first_line,
+        warnings: read.warnings,
     })
 }
 
-fn parse_offset(tokens: &mut Tokens<'_>) -> Result<Vector3<f64>, BvhError> {
-    tokens.expect("OFFSET")?;
-    Ok(Vector3::new(
-        tokens.number("OFFSET x")?,
-        tokens.number("OFFSET y")?,
-        tokens.number("OFFSET z")?,
-    ))
+/// Parses BVH text held in a string, with the default limits.
+pub fn parse_bvh_str(text: &str) -> Result<Bvh, ParseError> {
+    parse_bvh(text.as_bytes(), &ReadOptions::default())
 }
 
-fn parse_joint(
-    tokens: &mut Tokens<'_>,
-    parent: Option<usize>,
-    joints: &mut Vec<BvhJoint>,
-    channel_count: &mut usize,
-) -> Result<(), BvhError> {
-    let name = tokens.take("a joint name")?.to_string();
-    tokens.expect("{")?;
-    let offset = parse_offset(tokens)?;
-    tokens.expect("CHANNELS")?;
-    let count = tokens.number("the channel count")?;
-    if !(0.0..=6.0).contains(&count) || count.fract() != 0.0 {
-        return Err(tokens.error("the channel count must be 0 to 6"));
-    }
-    let mut channels = Vec::new();
-    for _ in 0..count as usize {
-        let token = tokens.take("a channel name")?;
-        let channel = match token.to_ascii_lowercase().as_str() {
-            "xposition" => BvhChannel::Position(0),
-            "yposition" => BvhChannel::Position(1),
-            "zposition" => BvhChannel::Position(2),
-            "xrotation" => BvhChannel::Rotation(0),
-            "yrotation" => BvhChannel::Rotation(1),
-            "zrotation" => BvhChannel::Rotation(2),
-            _ => {
-                tokens.next -= 1;
-                return Err(tokens.error(format!("unknown channel `{token}`")));
+/// Reads `HIERARCHY`, the `ROOT` and its joints, without recursion (depth is bounded by the joint limit).
+fn read_hierarchy<R: BufRead>(
+    words: &mut Words<R>,
+    options: &ReadOptions,
+) -> Result<Vec<BvhJoint>, ParseError> {
+    words.expect("HIERARCHY")?;
+    let root = words.expect("ROOT")?;
+    let mut hierarchy = Hierarchy {
+        joints: Vec::new(),
+        names: HashSet::new(),
+        channels: 0,
+        options,
+    };
+    hierarchy.open_joint(words, &root, None)?;
+    let mut open = vec![0usize];
+    while let Some(&current) = open.last() {
+        let word = words.take("`JOINT`, `End Site` or `}`")?;
+        if word.text == "}" {
+            open.pop();
+        } else if word.is("JOINT") {
+            let index = hierarchy.open_joint(words, &word, Some(current))?;
+            open.push(index);
+        } else if word.is("End") {
+            words.expect("Site")?;
+            words.expect("{")?;
+            let offset = read_offset(words)?;
+            words.expect("}")?;
+            if hierarchy.joints[current].end_site.replace(offset).is_some() {
+                return Err(word.error(ParseErrorKind::DuplicateKeyword {
+                    keyword: format!("End Site of `{}`", hierarchy.joints[current].name),
+                }));
             }
-        };
-        channels.push(channel);
-    }
-    let index = joints.len();
-    joints.push(BvhJoint {
-        name,
-        parent,
-        offset,
-        first_channel: *channel_count,
-        channels,
-        end_site: None,
-    });
-    *channel_count += count as usize;
-    loop {
-        match tokens.take("`JOINT`, `End Site` or `}`")? {
-            "}" => return Ok(()),
-            t if t.eq_ignore_ascii_case("JOINT") => {
-                parse_joint(tokens, Some(index), joints, channel_count)?;
-            }
-            t if t.eq_ignore_ascii_case("End") => {
-                tokens.expect("Site")?;
-                tokens.expect("{")?;
-                joints[index].end_site = Some(parse_offset(tokens)?);
-                tokens.expect("}")?;
-            }
-            other => {
-                tokens.next -= 1;
-                return Err(tokens.error(format!(
-                    "expected `JOINT`, `End Site` or `}}`, found `{other}`"
-                )));
-            }
+        } else {
+            return Err(word.unexpected("`JOINT`, `End Site` or `}`"));
         }
     }
+    Ok(hierarchy.joints)
+}
+
+struct Hierarchy<'a> {
+    joints: Vec<BvhJoint>,
+    names: HashSet<String>,
+    channels: usize,
+    options: &'a ReadOptions,
+}
+
+impl Hierarchy<'_> {
+    /// Reads `name { OFFSET x y z CHANNELS n …` after `keyword` (`ROOT` or `JOINT`).
+    fn open_joint<R: BufRead>(
+        &mut self,
+        words: &mut Words<R>,
+        keyword: &Word,
+        parent: Option<usize>,
+    ) -> Result<usize, ParseError> {
+        if self.joints.len() >= self.options.max_joints {
+            return Err(keyword.error(ParseErrorKind::TooManyJoints {
+                limit: self.options.max_joints,
+            }));
+        }
+        let name_word = words.take("a joint name")?;
+        if name_word.text == "{" || name_word.text == "}" {
+            return Err(name_word.unexpected("a joint name"));
+        }
+        if !self.names.insert(name_word.text.clone()) {
+            return Err(name_word.error(ParseErrorKind::DuplicateBone {
+                name: truncate_for_message(&name_word.text),
+            }));
+        }
+        words.expect("{")?;
+        let offset = read_offset(words)?;
+        let channels_word = words.expect("CHANNELS")?;
+        let (_, count) = words.count("the channel count", 6)?;
+        let mut channels = Vec::with_capacity(count);
+        for _ in 0..count {
+            let word = words.take("a channel name")?;
+            let channel = BvhChannel::parse(&word.text).ok_or_else(|| {
+                word.error(ParseErrorKind::UnknownChannel {
+                    token: truncate_for_message(&word.text),
+                })
+            })?;
+            channels.push(channel);
+        }
+        if let Some(reason) = channel_problem(&channels, parent.is_none()) {
+            return Err(channels_word.error(ParseErrorKind::BadChannels {
+                joint: truncate_for_message(&name_word.text),
+                reason,
+            }));
+        }
+        if self.channels + count > self.options.max_channels {
+            return Err(channels_word.error(ParseErrorKind::TooManyChannels {
+                limit: self.options.max_channels,
+            }));
+        }
+        self.joints.push(BvhJoint {
+            name: name_word.text,
+            parent,
+            offset,
+            first_channel: self.channels,
+            channels,
+            end_site: None,
+        });
+        self.channels += count;
+        Ok(self.joints.len() - 1)
+    }
+}
+
+/// Why a joint's channels cannot drive a rig: the root translates and rotates about all three
+/// axes; other joints only rotate; no axis twice.
+fn channel_problem(channels: &[BvhChannel], root: bool) -> Option<String> {
+    let mut seen = HashSet::new();
+    if let Some(repeated) = channels.iter().find(|c| !seen.insert(**c)) {
+        return Some(format!("channel `{}` is listed twice", repeated.as_str()));
+    }
+    let positions = channels
+        .iter()
+        .filter(|c| matches!(c, BvhChannel::Position(_)))
+        .count();
+    if root && (positions != 3 || channels.len() != 6) {
+        return Some(
+            "the root needs six channels: X, Y and Z position and X, Y and Z rotation".into(),
+        );
+    }
+    if !root && positions > 0 {
+        return Some("only the root may have position channels".into());
+    }
+    None
+}
+
+fn read_offset<R: BufRead>(words: &mut Words<R>) -> Result<Vector3<f64>, ParseError> {
+    words.expect("OFFSET")?;
+    Ok(Vector3::new(
+        words.number("OFFSET x")?,
+        words.number("OFFSET y")?,
+        words.number("OFFSET z")?,
+    ))
 }
 
 #[cfg(test)]
@@ -302,15 +217,14 @@ mod tests {
     }
 
     #[test]
-    fn errors_name_the_line() {
+    fn errors_name_line_and_column() {
         let broken = SMALL.replace("Yposition", "Wposition");
-        let error = parse_bvh_str(&broken).unwrap_err().to_string();
-        assert!(error.starts_with("line 5:"), "{error}");
-        assert!(error.contains("Wposition"), "{error}");
+        let error = parse_bvh_str(&broken).unwrap_err();
+        assert_eq!((error.line, error.column), (5, Some(23)), "{error}");
+        assert_eq!(error.kind.code(), "unknown-channel");
         let short = SMALL.replace("90 0 0", "90 0");
-        assert!(matches!(
-            parse_bvh_str(&short),
-            Err(BvhError::FrameWidth { .. })
-        ));
+        let error = parse_bvh_str(&short).unwrap_err();
+        assert_eq!(error.kind.code(), "wrong-count", "{error}");
+        assert_eq!(error.line, 19);
     }
 }
