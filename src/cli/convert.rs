@@ -1,4 +1,4 @@
-//! `gaitkeeper convert`: an AMC motion to BVH, joint-position JSON/NDJSON, or AMC again.
+//! `gaitkeeper convert`: an AMC or BVH motion to BVH, joint-position JSON/NDJSON, or AMC.
 
 use super::input::ReadArgs;
 use anyhow::{Context, Result};
@@ -25,10 +25,10 @@ pub enum OutputFormat {
 /// Arguments of `convert`.
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
-    /// The subject's ASF skeleton (plain or gzip).
+    /// The subject's ASF skeleton (plain or gzip), for an AMC motion.
     #[arg(long)]
-    asf: PathBuf,
-    /// The AMC motion (plain or gzip).
+    asf: Option<PathBuf>,
+    /// The motion: AMC, or BVH with its own skeleton (plain or gzip).
     motion: PathBuf,
     /// Output format.
     #[arg(long, value_enum)]
@@ -42,8 +42,8 @@ pub struct ConvertArgs {
 
 /// Runs `convert`.
 pub fn run(args: &ConvertArgs) -> Result<()> {
-    let skeleton = args.read.skeleton(&args.asf)?;
-    let motion = args.read.motion(&args.motion, &skeleton)?;
+    let asf = args.read.maybe_skeleton(args.asf.as_deref())?;
+    let (skeleton, motion, _) = args.read.walk(&args.motion, asf.as_ref())?;
     with_output(args.out.as_deref(), |out| {
         write_motion(&skeleton, &motion, args.to, out)
     })

@@ -13,9 +13,9 @@ use std::path::PathBuf;
 pub struct GenerateArgs {
     /// The subject model (JSON from `gaitkeeper train`).
     model: PathBuf,
-    /// The subject's ASF skeleton.
+    /// The subject's ASF skeleton (default: the rig a BVH-enrolled model keeps).
     #[arg(long)]
-    asf: PathBuf,
+    asf: Option<PathBuf>,
     /// Gait cycles to generate.
     #[arg(long, default_value_t = 4)]
     cycles: usize,
@@ -40,7 +40,14 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     let text = std::fs::read_to_string(&args.model)
         .with_context(|| format!("reading {}", args.model.display()))?;
     let model = SubjectModel::from_json(&text)?;
-    let skeleton = args.read.skeleton(&args.asf)?;
+    let skeleton = match (&args.asf, &model.rig) {
+        (Some(path), _) => args.read.skeleton(path)?,
+        (None, Some(rig)) => rig.clone(),
+        (None, None) => anyhow::bail!(
+            "the model of `{}` was enrolled from AMC walks: give its --asf",
+            model.subject
+        ),
+    };
     let input = model.generation_input(&skeleton)?;
     let walk = generate(
         input,

@@ -14,10 +14,10 @@ pub struct IdentifyArgs {
     /// Directory of model files written by `train` (every `*.json`), one per subject.
     #[arg(long)]
     models: PathBuf,
-    /// The walk's ASF skeleton.
+    /// The walk's ASF skeleton (for an AMC walk; a BVH walk carries its own).
     #[arg(long)]
-    asf: PathBuf,
-    /// The walk (AMC, plain or gzip).
+    asf: Option<PathBuf>,
+    /// The walk (AMC or BVH, plain or gzip).
     walk: PathBuf,
     /// Candidates to list.
     #[arg(long, default_value_t = 5)]
@@ -62,8 +62,8 @@ pub fn load_gallery(dir: &Path) -> Result<Vec<SubjectModel>> {
 /// Runs `identify`.
 pub fn run(args: &IdentifyArgs) -> Result<()> {
     let gallery = load_gallery(&args.models)?;
-    let skeleton = args.read.skeleton(&args.asf)?;
-    let motion = args.read.motion(&args.walk, &skeleton)?;
+    let asf = args.read.maybe_skeleton(args.asf.as_deref())?;
+    let (skeleton, motion, _) = args.read.walk(&args.walk, asf.as_ref())?;
     let options = IdentifyOptions {
         top_k: args.top,
         threshold: args.threshold,

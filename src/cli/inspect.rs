@@ -11,10 +11,10 @@ use std::path::PathBuf;
 /// Arguments of `inspect`.
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// The subject's ASF skeleton (plain or gzip).
+    /// The subject's ASF skeleton (plain or gzip), for an AMC motion.
     #[arg(long)]
-    asf: PathBuf,
-    /// The AMC motion (plain or gzip).
+    asf: Option<PathBuf>,
+    /// The motion: AMC, or BVH with its own skeleton (plain or gzip).
     motion: PathBuf,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -54,8 +54,8 @@ struct Range {
 
 /// Runs `inspect`.
 pub fn run(args: &InspectArgs) -> Result<()> {
-    let skeleton = args.read.skeleton(&args.asf)?;
-    let motion = args.read.motion(&args.motion, &skeleton)?;
+    let asf = args.read.maybe_skeleton(args.asf.as_deref())?;
+    let (skeleton, motion, _) = args.read.walk(&args.motion, asf.as_ref())?;
     let layout = FeatureLayout::joint_angles(&skeleton);
     let features = extract_features(&motion, &layout)?;
     let kinematics = Kinematics::new(&skeleton, &motion.layout);

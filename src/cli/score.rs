@@ -81,10 +81,9 @@ pub fn run(args: &ScoreArgs) -> Result<()> {
             }
         }
     } else {
-        let asf = args.asf.as_ref().context("--asf is required")?;
         let walk = walk.context("give the walk to score")?;
-        let skeleton = args.read.skeleton(asf)?;
-        let motion = args.read.motion(walk, &skeleton)?;
+        let skeleton = args.read.maybe_skeleton(args.asf.as_deref())?;
+        let (_, motion, _) = args.read.walk(walk, skeleton.as_ref())?;
         for (model, model_path) in models.iter().zip(model_paths) {
             let score = model
                 .score(&motion)

@@ -6,6 +6,7 @@ use anyhow::{Context, Result, ensure};
 use clap::Args;
 use gaitkeeper::features::{FeatureLayout, Scaling};
 use gaitkeeper::hmm::{CovarianceKind, InitMethod, Topology};
+use gaitkeeper::mocap::WalkFormat;
 use gaitkeeper::model::{TrainConfig, TrainingWalk, train_from_features, train_subject};
 use serde_json::json;
 use std::path::PathBuf;
@@ -13,10 +14,10 @@ use std::path::PathBuf;
 /// Arguments of `train`. Defaults are the settings evaluation found best.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// The subject's ASF skeleton (required with walks).
-    #[arg(long, required_unless_present = "features")]
+    /// The subject's ASF skeleton (required with AMC walks; a BVH walk carries its own).
+    #[arg(long, conflicts_with = "features")]
     asf: Option<PathBuf>,
-    /// Training walks (AMC, plain or gzip).
+    /// Training walks (AMC or BVH, plain or gzip; the format is the file name's, else sniffed).
     #[arg(required_unless_present = "features", conflicts_with = "features")]
     walks: Vec<PathBuf>,
     /// A plain feature matrix instead of walks: CSV, one frame per row, no header.
@@ -102,25 +103,29 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             .collect();
         train_from_features(&subject, layout, names, &sequences, &config)?
     } else {
-        let asf = args.asf.as_ref().context("--asf is required with walks")?;
         ensure!(!args.walks.is_empty(), "give at least one walk");
-        let skeleton = args.read.skeleton(asf)?;
-        let motions = args
+        let skeleton = args.read.maybe_skeleton(args.asf.as_deref())?;
+        let read = args
             .walks
             .iter()
-            .map(|path| args.read.motion(path, &skeleton))
+            .map(|path| args.read.walk(path, skeleton.as_ref()))
             .collect::<Result<Vec<_>>>()?;
         let names: Vec<String> = args.walks.iter().map(|p| walk_name(p)).collect();
-        let walks: Vec<TrainingWalk<'_>> = motions
+        let walks: Vec<TrainingWalk<'_>> = read
             .iter()
             .zip(&names)
-            .map(|(motion, name)| TrainingWalk {
+            .map(|((skeleton, motion, _), name)| TrainingWalk {
                 name,
-                skeleton: &skeleton,
+                skeleton,
                 motion,
             })
             .collect();
-        train_subject(&subject, &walks, &config)?
+        let mut model = train_subject(&subject, &walks, &config)?;
+        // A subject enrolled from BVH keeps the rig, so that their generated walks use it.
+        if read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh) {
+            model.rig = Some(read[0].0.clone());
+        }
+        model
     };
     std::fs::write(&args.out, model.to_json())
         .with_context(|| format!("writing {}", args.out.display()))?;

@@ -36,13 +36,13 @@ pub struct Legs {
 }
 
 impl Legs {
-    /// Finds `{l,r}femur`, `{l,r}tibia`, `{l,r}foot`, `{l,r}toes`.
+    /// Finds `{l,r}femur`, `{l,r}tibia`, `{l,r}foot`, `{l,r}toes`, or the bones that play them
+    /// in other rigs (`LeftUpLeg`, `LeftLeg`, … of BVH).
     pub fn find(skeleton: &Skeleton) -> Result<Legs, GenerationError> {
         let leg = |side: &str| -> Result<Leg, GenerationError> {
             let bone = |name: &str| {
                 let full = format!("{side}{name}");
-                skeleton
-                    .bone_index(&full)
+                crate::mocap::segment_bone(skeleton, &full)
                     .ok_or(GenerationError::MissingBone(full))
             };
             let (femur, tibia, foot, toes) =

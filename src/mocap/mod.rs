@@ -7,6 +7,7 @@ pub mod bvh;
 mod error;
 mod files;
 mod gzip;
+mod joint_names;
 mod kinematics;
 mod lines;
 mod motion;
@@ -14,13 +15,15 @@ mod options;
 mod positions_json;
 mod rotation;
 mod skeleton;
+mod sniff;
 
 pub use amc::{parse_amc, parse_amc_str};
 pub use amc_writer::{AmcWriter, write_amc};
 pub use asf::{parse_asf, parse_asf_str};
 pub use error::{ParseError, ParseErrorKind};
-pub use files::{MocapError, read_amc_file, read_asf_file, read_bvh_file};
+pub use files::{MocapError, read_amc_file, read_asf_file, read_bvh_file, read_walk_file};
 pub use gzip::maybe_decompress;
+pub use joint_names::segment_bone;
 pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
 pub use options::ReadOptions;
@@ -29,3 +32,4 @@ pub use rotation::{axis_rotation, euler_rotation};
 pub use skeleton::{
     AngleUnit, AxisOrder, Bone, CMU_METRES_PER_UNIT, Dof, Root, Segment, Skeleton, Units,
 };
+pub use sniff::{WalkFormat, format_from_name, looks_like_bvh};

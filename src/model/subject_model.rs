@@ -65,6 +65,10 @@ pub struct SubjectModel {
     /// Why no style could be learnt, when it could not.
     #[serde(default)]
     pub style_error: Option<String>,
+    /// The rig of a subject enrolled from BVH walks, on which their walks are generated; `None`
+    /// for subjects enrolled from AMC (generation then takes their ASF).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<Skeleton>,
 }
 
 /// A walk's likelihood under one model, on the raw joint-angle scale.

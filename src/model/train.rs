@@ -143,6 +143,7 @@ fn fit_features(
         },
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
+        rig: None,
     };
     let medians = raw
         .iter()

@@ -139,6 +139,47 @@ impl SubjectModel {
         {
             return Err(bad("style_error", "at most 2000 characters"));
         }
+        if let Some(rig) = &self.rig {
+            self.check_rig(rig)?;
+        }
+        Ok(())
+    }
+
+    /// A kept rig is a tree in file order (parents first), finite, bounded, and has the model's
+    /// joint-angle channels.
+    fn check_rig(&self, rig: &crate::mocap::Skeleton) -> Result<(), ModelError> {
+        const MAX_BONES: usize = 1024;
+        if rig.bones.len() > MAX_BONES {
+            return Err(bad("rig", format!("more than {MAX_BONES} bones")));
+        }
+        if rig.topological_order != (0..rig.bones.len()).collect::<Vec<_>>() {
+            return Err(bad("rig", "bones must be listed parents first"));
+        }
+        let finite = |values: &[f64]| values.iter().all(|v| v.is_finite());
+        let units = &rig.units;
+        if !(finite(&[units.mass, units.length]) && units.length > 0.0)
+            || !finite(&rig.root.position)
+            || !finite(&rig.root.orientation)
+            || rig.root.order.len() > 6
+        {
+            return Err(bad("rig", "the root or units are not finite"));
+        }
+        for (index, bone) in rig.bones.iter().enumerate() {
+            check_name("rig bone", &bone.name)?;
+            let sound = bone.parent.is_none_or(|p| p < index)
+                && finite(&bone.direction)
+                && finite(&bone.axis)
+                && bone.length.is_finite()
+                && bone.length >= 0.0
+                && bone.dofs.len() <= 7
+                && bone.limits.len() <= 7;
+            if !sound {
+                return Err(bad("rig", format!("bone {index} is not a sound bone")));
+            }
+        }
+        if crate::features::FeatureLayout::joint_angles(rig) != self.layout {
+            return Err(bad("rig", "its joint angles are not the model's channels"));
+        }
         Ok(())
     }
 
