@@ -37,12 +37,9 @@ async fn positions(
     Auth(who): Auth,
     WalkUpload(mut parts): WalkUpload,
 ) -> Result<Response, UploadRejection> {
-    let asf = parts
-        .asf
-        .take()
-        .ok_or_else(|| ServiceError::invalid("asf", "send the walk's `asf` part"))?;
+    let asf = parts.asf.take();
     if parts.amcs.len() != 1 {
-        return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
+        return Err(ServiceError::invalid("amc", "send exactly one `amc` or `bvh` part").into());
     }
     let (_, amc) = parts.amcs.remove(0);
     let body = state.service.walk_positions(&who, asf, amc).await?;

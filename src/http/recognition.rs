@@ -131,7 +131,7 @@ struct VerifyView {
 
 fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, UploadRejection> {
     if parts.amcs.len() != 1 {
-        return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
+        return Err(ServiceError::invalid("amc", "send exactly one `amc` or `bvh` part").into());
     }
     let (_, amc) = parts.amcs.remove(0);
     Ok(IdentifyRequest {

@@ -113,11 +113,12 @@ pub async fn read_walk_parts(mut multipart: Multipart) -> Result<WalkParts, Uplo
                     "send at most one `asf` part",
                 ))));
             }
-            "amc" => parts.amcs.push((file_name, bytes.to_vec())),
+            // A walk: AMC (with the `asf` part) or BVH; the content decides which.
+            "amc" | "bvh" => parts.amcs.push((file_name, bytes.to_vec())),
             other => {
                 return Err(UploadRejection::Api(ApiError(ServiceError::invalid(
                     &clean_name(other),
-                    "unknown part: expected `asf` and `amc`",
+                    "unknown part: expected `asf` and `amc` (or `bvh`)",
                 ))));
             }
         }

@@ -6,21 +6,21 @@ use super::{Service, walks};
 use crate::mocap::{PositionsFormat, write_positions};
 
 impl Service {
-    /// Forward kinematics of an uploaded walk: the NDJSON positions document (header line, then
+    /// Forward kinematics of an uploaded walk (AMC with its ASF, or BVH): the NDJSON positions document (header line, then
     /// one line per frame; metres, Y up). Any valid key may ask; nothing is stored or audited, and
     /// the quality gate does not apply (a short walk can still be looked at).
     pub async fn walk_positions(
         &self,
         _who: &Principal,
-        asf: Vec<u8>,
-        amc: Vec<u8>,
+        asf: Option<Vec<u8>>,
+        walk: Vec<u8>,
     ) -> Result<Vec<u8>, ServiceError> {
         let limits = self.config().walks.clone();
         self.cpu
             .run(move || -> Result<Vec<u8>, ServiceError> {
                 let mut budget = walks::Budget::new(&limits);
-                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
-                let motion = walks::read_motion(&skeleton, &amc, &limits, &mut budget)?;
+                let (skeleton, motion) =
+                    walks::read_any_motion(asf.as_deref(), &walk, &limits, &mut budget)?;
                 write_positions(&skeleton, &motion, PositionsFormat::Ndjson, Vec::new())
                     .map_err(|e| ServiceError::Internal(format!("positions: {e}")))
             })

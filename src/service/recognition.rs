@@ -216,9 +216,7 @@ impl Service {
     ) -> Result<Recognition, ServiceError> {
         who.require(Scope::Identify)?;
         let options = options(&request, who, self.config())?;
-        let asf = request
-            .asf
-            .ok_or_else(|| ServiceError::invalid("asf", "identify needs the probe's skeleton"))?;
+        let asf = request.asf;
         let gallery = self.registry().snapshot();
         let limits = self.config().walks.clone();
         let amc = request.amc;
@@ -228,8 +226,7 @@ impl Service {
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let mut budget = walks::Budget::new(&limits);
-                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
-                let walk = walks::read_walk(skeleton, &amc, &limits, &mut budget)?;
+                let walk = walks::read_any_walk(asf.as_deref(), &amc, &limits, &mut budget)?;
                 let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
                 let shortlisted = screen_gallery(&scan, &walk.motion, keep)?;
                 Ok((walk, quality, shortlisted))
@@ -323,15 +320,21 @@ impl Service {
         who.require(Scope::Identify)?;
         let options = options(&request, who, self.config())?;
         let registered = self.active_model(subject_id).await?;
+        // A BVH probe carries its own skeleton; an AMC one falls back to the stored ASF.
         let asf = match request.asf {
-            Some(asf) => asf,
-            None => self
-                .store()
-                .subject_skeleton(subject_id)
-                .await?
-                .ok_or_else(|| {
-                    ServiceError::invalid("asf", "the subject has no stored skeleton; upload one")
-                })?,
+            Some(asf) => Some(asf),
+            None if walks::is_bvh(&request.amc) => None,
+            None => Some(
+                self.store()
+                    .subject_skeleton(subject_id)
+                    .await?
+                    .ok_or_else(|| {
+                        ServiceError::invalid(
+                            "asf",
+                            "the subject has no stored skeleton; upload one",
+                        )
+                    })?,
+            ),
         };
         let limits = self.config().walks.clone();
         let amc = request.amc;
@@ -340,8 +343,7 @@ impl Service {
             .cpu
             .run(move || -> Result<_, ServiceError> {
                 let mut budget = walks::Budget::new(&limits);
-                let skeleton = walks::read_skeleton(&asf, &limits, &mut budget)?;
-                let walk = walks::read_walk(skeleton, &amc, &limits, &mut budget)?;
+                let walk = walks::read_any_walk(asf.as_deref(), &amc, &limits, &mut budget)?;
                 verify(&model, &walk.skeleton, &walk.motion, &options).map_err(model_error)
             })
             .await??;

@@ -241,6 +241,14 @@ impl Service {
         let parsed = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
+                // Stored samples are AMC against the subject's ASF; BVH enrolment is the CLI's.
+                if amcs.iter().any(|(_, bytes)| walks::is_bvh(bytes)) {
+                    return Err(ServiceError::invalid(
+                        "bvh",
+                        "samples are stored as AMC with the subject's ASF; enrol BVH walks with \
+                         `gaitkeeper train` (identify, verify and positions take BVH)",
+                    ));
+                }
                 let mut budget = walks::Budget::new(&limits);
                 let stored = match &stored_asf {
                     Some(bytes) => Some(walks::read_skeleton(

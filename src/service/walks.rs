@@ -1,9 +1,12 @@
-//! Uploaded walks: bytes (plain or gzip) to a checked skeleton and motion, with a quality report.
+//! Uploaded walks: bytes (AMC with its ASF, or BVH; plain or gzip) to a checked skeleton and
+//! motion, with a quality report.
 
 use super::error::ServiceError;
 use crate::features::FeatureLayout;
+use crate::mocap::bvh::parse_bvh;
 use crate::mocap::{
-    Motion, ParseErrorKind, ReadOptions, Skeleton, maybe_decompress, parse_amc, parse_asf,
+    Motion, ParseErrorKind, ReadOptions, Skeleton, looks_like_bvh, maybe_decompress, parse_amc,
+    parse_asf,
 };
 use serde::Serialize;
 use std::io::{BufRead, Read};
@@ -194,6 +197,57 @@ pub fn read_motion(
         parse_amc(reader, skeleton, options)
     })?;
     motion.frame_rate_hz = limits.frame_rate_hz;
+    check_values(&motion)?;
+    Ok(motion)
+}
+
+/// Whether an upload (plain or gzip) is BVH: its text starts with `HIERARCHY`.
+pub fn is_bvh(bytes: &[u8]) -> bool {
+    maybe_decompress(bytes)
+        .and_then(|mut reader| Ok(looks_like_bvh(reader.fill_buf()?)))
+        .unwrap_or(false)
+}
+
+/// Parses a walk upload of either format (no quality gate): BVH with the rig it carries (and its
+/// own frame rate), or AMC against the `asf` part, which an AMC walk needs.
+pub fn read_any_motion(
+    asf: Option<&[u8]>,
+    walk: &[u8],
+    limits: &WalkLimits,
+    budget: &mut Budget,
+) -> Result<(Skeleton, Motion), ServiceError> {
+    if is_bvh(walk) {
+        let bvh = within_budget("bvh", walk, limits, budget, |reader, options| {
+            parse_bvh(reader, options)
+        })?;
+        let capture = bvh.to_capture();
+        check_values(&capture.motion)?;
+        return Ok((capture.skeleton, capture.motion));
+    }
+    let asf = asf.ok_or_else(|| {
+        ServiceError::invalid(
+            "asf",
+            "an AMC walk needs its `asf` part (a BVH walk carries its own skeleton)",
+        )
+    })?;
+    let skeleton = read_skeleton(asf, limits, budget)?;
+    let motion = read_motion(&skeleton, walk, limits, budget)?;
+    Ok((skeleton, motion))
+}
+
+/// [`read_any_motion`], then the quality gate.
+pub fn read_any_walk(
+    asf: Option<&[u8]>,
+    walk: &[u8],
+    limits: &WalkLimits,
+    budget: &mut Budget,
+) -> Result<Walk, ServiceError> {
+    let (skeleton, motion) = read_any_motion(asf, walk, limits, budget)?;
+    gate(skeleton, motion, limits)
+}
+
+/// Refuses a motion with a value beyond [`MAX_ABS_CHANNEL_VALUE`].
+fn check_values(motion: &Motion) -> Result<(), ServiceError> {
     let width = motion.layout.width().max(1);
     if let Some((index, value)) = motion
         .iter_frames()
@@ -209,7 +263,7 @@ pub fn read_motion(
             ),
         });
     }
-    Ok(motion)
+    Ok(())
 }
 
 /// Parses an AMC upload against `skeleton`, then applies the quality gate.
@@ -220,6 +274,11 @@ pub fn read_walk(
     budget: &mut Budget,
 ) -> Result<Walk, ServiceError> {
     let motion = read_motion(&skeleton, amc, limits, budget)?;
+    gate(skeleton, motion, limits)
+}
+
+/// The quality gate: enough frames, and joint angles to compare.
+fn gate(skeleton: Skeleton, motion: Motion, limits: &WalkLimits) -> Result<Walk, ServiceError> {
     if motion.frames() < limits.min_frames {
         return Err(ServiceError::QualityGate {
             code: "too-short",
