@@ -15,6 +15,11 @@ use nalgebra::Vector3;
 use std::collections::HashSet;
 use std::io::BufRead;
 
+/// Shortest frame time accepted (1 MHz): shorter is no capture, and its rate would overflow.
+const MIN_FRAME_TIME_S: f64 = 1e-6;
+/// Longest frame time accepted.
+const MAX_FRAME_TIME_S: f64 = 60.0;
+
 /// Parses BVH text from any buffered reader.
 pub fn parse_bvh<R: BufRead>(reader: R, options: &ReadOptions) -> Result<Bvh, ParseError> {
     let mut words = Words::new(LineReader::new(reader, options));
@@ -38,8 +43,8 @@ pub fn parse_bvh<R: BufRead>(reader: R, options: &ReadOptions) -> Result<Bvh, Pa
     let frame_time_s =
         crate::mocap::lines::parse_number(&time_word.text, || "the frame time".to_string())
             .map_err(|kind| time_word.error(kind))?;
-    if frame_time_s <= 0.0 {
-        return Err(time_word.unexpected("a positive frame time in seconds"));
+    if !(MIN_FRAME_TIME_S..=MAX_FRAME_TIME_S).contains(&frame_time_s) {
+        return Err(time_word.unexpected("a frame time between 1 µs and 60 s"));
     }
     if let Some(extra) = words.rest_of_line() {
         return Err(extra.unexpected("the end of the line after the frame time"));
