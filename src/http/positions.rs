@@ -21,7 +21,7 @@ pub fn router() -> OpenApiRouter<AppState> {
 
 #[utoipa::path(post, path = "/v1/positions", tag = "samples",
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "One walk: `asf` and one `amc` (plain or gzip)"),
+        description = "One walk: `asf` and one `amc`, or one `bvh` (plain or gzip)"),
     responses(
         (status = 200, description = "Forward kinematics of the walk as NDJSON: a header line \
             `{\"fps\",\"units\":\"m\",\"up\":\"y\",\"joints\",\"parents\",\"frame_count\"}`, then one \

@@ -145,7 +145,7 @@ fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, Up
 
 #[utoipa::path(post, path = "/v1/identify", tag = "recognition", params(JudgeQuery),
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "The probe walk: `asf` and `amc` (plain or gzip)"),
+        description = "The probe walk: `asf` and `amc`, or one `bvh` (plain or gzip)"),
     responses(
         (status = 200, description = "Decision, threshold, top candidates", body = IdentifyView),
         (status = 403, description = "A looser threshold or speed floor than the deployment's, without an admin key", body = Problem, content_type = "application/problem+json"),
@@ -189,7 +189,7 @@ async fn identify(
 #[utoipa::path(post, path = "/v1/subjects/{subject_id}/verify", tag = "recognition",
     params(("subject_id" = String, Path), JudgeQuery),
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "The probe walk: `amc`, and `asf` unless the subject's stored skeleton applies"),
+        description = "The probe walk: `amc`, and `asf` unless the subject's stored skeleton applies; or one `bvh`"),
     responses(
         (status = 200, description = "Accepted or not, with the claimed subject's scores", body = VerifyView),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),

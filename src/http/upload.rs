@@ -20,12 +20,18 @@ pub struct WalkParts {
 #[derive(Debug, utoipa::ToSchema)]
 #[allow(dead_code)]
 pub struct WalkForm {
-    /// The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton.
+    /// The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton, and
+    /// not needed with a BVH walk.
     #[schema(value_type = Option<String>, format = Binary)]
     asf: Option<Vec<u8>>,
-    /// The AMC motion (plain or gzip). Sample uploads may repeat this part.
-    #[schema(value_type = String, format = Binary)]
-    amc: Vec<u8>,
+    /// The AMC motion (plain or gzip). Sample uploads may repeat this part. Identify, verify and
+    /// positions also take a BVH here (recognised by its `HIERARCHY` start).
+    #[schema(value_type = Option<String>, format = Binary)]
+    amc: Option<Vec<u8>>,
+    /// A BVH walk (plain or gzip), which carries its own skeleton: for identify, verify and
+    /// positions, instead of `asf` + `amc`. Sample uploads take AMC only.
+    #[schema(value_type = Option<String>, format = Binary)]
+    bvh: Option<Vec<u8>>,
 }
 
 fn multipart_error(error: MultipartError) -> ApiError {
