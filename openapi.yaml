@@ -120,14 +120,25 @@ paths:
       - name: threshold
         in: query
         description: |-
-          A stricter decision threshold on the normalised score than the deployment's (default
-          -2.5); a looser one needs an admin key (403 otherwise).
+          A stricter decision threshold on the normalised score than the deployment's (default 3.0
+          under Z-norm; another normalisation's own default otherwise); a looser one needs an admin
+          key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
           maximum: 1000000
           minimum: -1000000
+      - name: normalisation
+        in: query
+        description: |-
+          Score normalisation: `z_norm` (default: impostor standard deviations above the model's
+          impostor mean, measured on the shipped cohort), `reference` (against the model's own
+          training fit only), `ubm` (ratio against the shipped background model), `t_norm`
+          (against the other models' scores for the walk) or `zt_norm`.
+        required: false
+        schema:
+          type: string
       - name: min_speed_m_s
         in: query
         description: |-
@@ -140,7 +151,7 @@ paths:
           maximum: 100
           minimum: 0
       requestBody:
-        description: 'The probe walk: `asf` and `amc` (plain or gzip)'
+        description: 'The probe walk: `asf` and `amc`, or one `bvh` (plain or gzip)'
         content:
           multipart/form-data:
             schema:
@@ -370,7 +381,7 @@ paths:
       - samples
       operationId: positions
       requestBody:
-        description: 'One walk: `asf` and one `amc` (plain or gzip)'
+        description: 'One walk: `asf` and one `amc`, or one `bvh` (plain or gzip)'
         content:
           multipart/form-data:
             schema:
@@ -1093,14 +1104,25 @@ paths:
       - name: threshold
         in: query
         description: |-
-          A stricter decision threshold on the normalised score than the deployment's (default
-          -2.5); a looser one needs an admin key (403 otherwise).
+          A stricter decision threshold on the normalised score than the deployment's (default 3.0
+          under Z-norm; another normalisation's own default otherwise); a looser one needs an admin
+          key (403 otherwise).
         required: false
         schema:
           type: number
           format: double
           maximum: 1000000
           minimum: -1000000
+      - name: normalisation
+        in: query
+        description: |-
+          Score normalisation: `z_norm` (default: impostor standard deviations above the model's
+          impostor mean, measured on the shipped cohort), `reference` (against the model's own
+          training fit only), `ubm` (ratio against the shipped background model), `t_norm`
+          (against the other models' scores for the walk) or `zt_norm`.
+        required: false
+        schema:
+          type: string
       - name: min_speed_m_s
         in: query
         description: |-
@@ -1113,7 +1135,7 @@ paths:
           maximum: 100
           minimum: 0
       requestBody:
-        description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies'
+        description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies; or one `bvh`'
         content:
           multipart/form-data:
             schema:
@@ -1263,7 +1285,7 @@ components:
         log_likelihood_per_frame:
           type: number
           format: double
-          description: Raw log-likelihood per frame (ranking key).
+          description: Raw log-likelihood per frame (breaks ties of `score`).
         model_version:
           type: integer
           format: int64
@@ -1271,7 +1293,9 @@ components:
         score:
           type: number
           format: double
-          description: 'Normalised score: 0 fits as well as the subject''s training walks; compared with `threshold`.'
+          description: |-
+            Normalised score (ranking key, compared with `threshold`): under Z-norm, how many of the
+            model's impostor standard deviations the walk scores above its impostor mean.
         subject_id:
           type: string
     DecisionView:
@@ -1894,19 +1918,31 @@ components:
     WalkForm:
       type: object
       description: The multipart form of a walk upload, for the API description.
-      required:
-      - amc
       properties:
         amc:
-          type: string
+          type:
+          - string
+          - 'null'
           format: binary
-          description: The AMC motion (plain or gzip). Sample uploads may repeat this part.
+          description: |-
+            The AMC motion (plain or gzip). Sample uploads may repeat this part. Identify, verify and
+            positions also take a BVH here (recognised by its `HIERARCHY` start).
         asf:
           type:
           - string
           - 'null'
           format: binary
-          description: The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton.
+          description: |-
+            The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton, and
+            not needed with a BVH walk.
+        bvh:
+          type:
+          - string
+          - 'null'
+          format: binary
+          description: |-
+            A BVH walk (plain or gzip), which carries its own skeleton: for identify, verify and
+            positions, instead of `asf` + `amc`. Sample uploads take AMC only.
   securitySchemes:
     bearer:
       type: http

@@ -125,6 +125,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         if read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh) {
             model.rig = Some(read[0].0.clone());
         }
+        gaitkeeper::recognition::calibrate(&mut model);
         model
     };
     std::fs::write(&args.out, model.to_json())

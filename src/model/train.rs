@@ -144,6 +144,7 @@ fn fit_features(
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
         rig: None,
+        cohort: None,
     };
     let medians = raw
         .iter()
