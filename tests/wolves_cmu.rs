@@ -6,6 +6,8 @@
 
 #[path = "support/bundles.rs"]
 mod bundles;
+// `bundles` loads the same helpers under its own name.
+#[allow(clippy::duplicate_mod)]
 mod common;
 
 use gaitkeeper::model::{

@@ -164,11 +164,12 @@ impl SubjectModel {
         }
         let finite = |values: &[f64]| values.iter().all(|v| v.is_finite());
         let units = &rig.units;
-        if !(finite(&[units.mass, units.length]) && units.length > 0.0)
-            || !finite(&rig.root.position)
-            || !finite(&rig.root.orientation)
-            || rig.root.order.len() > 6
-        {
+        let sound_root = finite(&[units.mass, units.length])
+            && units.length > 0.0
+            && finite(&rig.root.position)
+            && finite(&rig.root.orientation)
+            && rig.root.order.len() <= 6;
+        if !sound_root {
             return Err(bad("rig", "the root or units are not finite"));
         }
         for (index, bone) in rig.bones.iter().enumerate() {

@@ -212,8 +212,8 @@ impl Cohort {
         bytes.push(b'\n');
         for walk in &self.walks {
             for t in 0..walk.raw.nrows() {
-                for d in 0..dims {
-                    let q = ((walk.raw[(t, d)] - offsets_deg[d]) / STEP_DEG)
+                for (d, offset) in offsets_deg.iter().enumerate().take(dims) {
+                    let q = ((walk.raw[(t, d)] - offset) / STEP_DEG)
                         .round()
                         .clamp(f64::from(i16::MIN), f64::from(i16::MAX))
                         as i16;
