@@ -212,7 +212,7 @@ impl Cohort {
         bytes.push(b'\n');
         for walk in &self.walks {
             for t in 0..walk.raw.nrows() {
-                for (d, offset) in offsets_deg.iter().enumerate().take(dims) {
+                for (d, offset) in offsets_deg.iter().enumerate() {
                     let q = ((walk.raw[(t, d)] - offset) / STEP_DEG)
                         .round()
                         .clamp(f64::from(i16::MIN), f64::from(i16::MAX))
