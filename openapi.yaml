@@ -906,7 +906,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '409':
-          description: No skeleton to read the walks with, or the subject has as many samples as it may
+          description: 'No skeleton to read the walks with, the subject has as many samples as it may, or (type `duplicate-walk`) every walk sent is one the subject holds already: the same motion values, whatever the compression, comments or line endings. Such files are listed in `rejected` when others were stored'
           content:
             application/problem+json:
               schema:
@@ -959,6 +959,48 @@ paths:
           description: Deleted
         '404':
           description: No such sample
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
+  /v1/subjects/{subject_id}/samples/{sample_id}/positions:
+    get:
+      tags:
+      - samples
+      operationId: sample_positions
+      parameters:
+      - name: subject_id
+        in: path
+        required: true
+        schema:
+          type: string
+      - name: sample_id
+        in: path
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: 'Forward kinematics of a stored sample, in the NDJSON of `POST /v1/positions`: the walk as it was enrolled, to replay it.'
+          content:
+            application/x-ndjson: {}
+        '403':
+          description: The key lacks the `enroll` scope (a `read` key never sees walks)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such subject or sample
           content:
             application/problem+json:
               schema:
@@ -1454,6 +1496,7 @@ components:
       - progress
       - created_at
       - updated_at
+      - warnings
       properties:
         created_at:
           type: string
@@ -1483,6 +1526,14 @@ components:
         updated_at:
           type: string
           format: date-time
+        warnings:
+          type: array
+          items:
+            type: object
+          description: |-
+            On success, the enrollment warnings of the version produced (`code`: `broad_model`,
+            `walk_mismatch` or `little_steady_walking`; `message`; the `sample` concerned, if one);
+            the version's `enrollment` holds the whole report.
     KeyCreated:
       allOf:
       - $ref: '#/components/schemas/KeyView'
@@ -1568,6 +1619,17 @@ components:
         created_at:
           type: string
           format: date-time
+        enrollment:
+          type:
+          - object
+          - 'null'
+          description: |-
+            What enrollment modelled and found: `frame_rate_hz`; `steady_walking_only`; `samples`,
+            per sample its `name` (sample id), `frames`, `kept` ranges and `dropped` ranges with a
+            `reason` (`standing`, `backward`, `sideways`, `turning`, `irregular`, `short_stretch`),
+            frames `start` to `end` (exclusive, 0-based), `kept_s` and `dropped_s`; and `warnings`
+            (`code`: `broad_model`, `walk_mismatch` or `little_steady_walking`; `message`; the
+            `sample` concerned, if one). Absent for versions trained before reports existed.
         fit_report:
           type: object
           description: The EM fit report.

@@ -6,6 +6,7 @@ mod dtw;
 mod gallery;
 mod identify;
 mod normalisation;
+mod probe_rate;
 mod quality;
 mod screen;
 
@@ -24,5 +25,6 @@ pub use normalisation::{
     RawScore, ScoreNormalisation, T_NORM_COHORT, calibrate, cohort_scores, cohort_stats, normalise,
     reference_score, shipped_ubm, stats_of, ubm_ratio, z_norm,
 };
+pub use probe_rate::{gallery_rate_hz, probe_at_rate};
 pub use quality::{Quality, QualityOptions, assess_quality};
 pub use screen::{Probe, Screened, screen_scores, shortlist};
