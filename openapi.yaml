@@ -151,7 +151,7 @@ paths:
           maximum: 100
           minimum: 0
       requestBody:
-        description: 'The probe walk: `asf` and `amc` (plain or gzip)'
+        description: 'The probe walk: `asf` and `amc`, or one `bvh` (plain or gzip)'
         content:
           multipart/form-data:
             schema:
@@ -381,7 +381,7 @@ paths:
       - samples
       operationId: positions
       requestBody:
-        description: 'One walk: `asf` and one `amc` (plain or gzip)'
+        description: 'One walk: `asf` and one `amc`, or one `bvh` (plain or gzip)'
         content:
           multipart/form-data:
             schema:
@@ -1177,7 +1177,7 @@ paths:
           maximum: 100
           minimum: 0
       requestBody:
-        description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies'
+        description: 'The probe walk: `amc`, and `asf` unless the subject''s stored skeleton applies; or one `bvh`'
         content:
           multipart/form-data:
             schema:
@@ -1980,19 +1980,31 @@ components:
     WalkForm:
       type: object
       description: The multipart form of a walk upload, for the API description.
-      required:
-      - amc
       properties:
         amc:
-          type: string
+          type:
+          - string
+          - 'null'
           format: binary
-          description: The AMC motion (plain or gzip). Sample uploads may repeat this part.
+          description: |-
+            The AMC motion (plain or gzip). Sample uploads may repeat this part. Identify, verify and
+            positions also take a BVH here (recognised by its `HIERARCHY` start).
         asf:
           type:
           - string
           - 'null'
           format: binary
-          description: The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton.
+          description: |-
+            The ASF skeleton (plain or gzip). Optional when the subject has a stored skeleton, and
+            not needed with a BVH walk.
+        bvh:
+          type:
+          - string
+          - 'null'
+          format: binary
+          description: |-
+            A BVH walk (plain or gzip), which carries its own skeleton: for identify, verify and
+            positions, instead of `asf` + `amc`. Sample uploads take AMC only.
   securitySchemes:
     bearer:
       type: http

@@ -25,7 +25,7 @@ pub fn router() -> OpenApiRouter<AppState> {
 
 #[utoipa::path(post, path = "/v1/positions", tag = "samples",
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "One walk: `asf` and one `amc` (plain or gzip)"),
+        description = "One walk: `asf` and one `amc`, or one `bvh` (plain or gzip)"),
     responses(
         (status = 200, description = "Forward kinematics of the walk as NDJSON: a header line \
             `{\"fps\",\"units\":\"m\",\"up\":\"y\",\"joints\",\"parents\",\"frame_count\"}`, then one \
@@ -41,12 +41,9 @@ async fn positions(
     Auth(who): Auth,
     WalkUpload(mut parts): WalkUpload,
 ) -> Result<Response, UploadRejection> {
-    let asf = parts
-        .asf
-        .take()
-        .ok_or_else(|| ServiceError::invalid("asf", "send the walk's `asf` part"))?;
+    let asf = parts.asf.take();
     if parts.amcs.len() != 1 {
-        return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
+        return Err(ServiceError::invalid("amc", "send exactly one `amc` or `bvh` part").into());
     }
     let (_, amc) = parts.amcs.remove(0);
     let body = state.service.walk_positions(&who, asf, amc).await?;

@@ -138,7 +138,7 @@ struct VerifyView {
 
 fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, UploadRejection> {
     if parts.amcs.len() != 1 {
-        return Err(ServiceError::invalid("amc", "send exactly one `amc` part").into());
+        return Err(ServiceError::invalid("amc", "send exactly one `amc` or `bvh` part").into());
     }
     let (_, amc) = parts.amcs.remove(0);
     let normalisation = query
@@ -159,7 +159,7 @@ fn probe(mut parts: WalkParts, query: &JudgeQuery) -> Result<IdentifyRequest, Up
 
 #[utoipa::path(post, path = "/v1/identify", tag = "recognition", params(JudgeQuery),
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "The probe walk: `asf` and `amc` (plain or gzip)"),
+        description = "The probe walk: `asf` and `amc`, or one `bvh` (plain or gzip)"),
     responses(
         (status = 200, description = "Decision, threshold, top candidates", body = IdentifyView),
         (status = 403, description = "A looser threshold or speed floor than the deployment's, without an admin key", body = Problem, content_type = "application/problem+json"),
@@ -203,7 +203,7 @@ async fn identify(
 #[utoipa::path(post, path = "/v1/subjects/{subject_id}/verify", tag = "recognition",
     params(("subject_id" = String, Path), JudgeQuery),
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "The probe walk: `amc`, and `asf` unless the subject's stored skeleton applies"),
+        description = "The probe walk: `amc`, and `asf` unless the subject's stored skeleton applies; or one `bvh`"),
     responses(
         (status = 200, description = "Accepted or not, with the claimed subject's scores", body = VerifyView),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),

@@ -166,6 +166,7 @@ pub(super) fn fit_features(
         },
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
+        rig: None,
         enrollment: None,
         cohort: None,
     };
