@@ -31,9 +31,10 @@ const EIGENVALUE_RANGE: (f64, f64) = (1e-15, 1e4);
 const MAX_ABS_LOADING: f64 = 1e3;
 /// How far below the model's peak per-frame log density its training walks may fit, in nats per
 /// unit of joint weight. A Gaussian fitted by maximum likelihood puts its own data about 0.5
-/// below its peak (the CMU models: 0.44 to 0.65); a reference further down would raise every
-/// walk's normalised score, so it is refused.
-const MAX_REFERENCE_GAP: f64 = 2.5;
+/// below its peak (the default CMU models: 0.44 to 0.65; the paper's spherical setting, one variance
+/// for every channel, up to 2.6); a reference further down would raise every walk's normalised
+/// score, so it is refused.
+const MAX_REFERENCE_GAP: f64 = 4.0;
 /// Fewest and most cohort walks behind a model's Z-norm statistics.
 const MIN_COHORT_WALKS: usize = 2;
 const MAX_COHORT_WALKS: usize = 4096;
