@@ -1,6 +1,7 @@
 //! The evaluation manifest: which walks train, which test, which are impostors, and where they are.
 
 use crate::mocap::{Motion, ReadOptions, Skeleton, read_amc_file, read_asf_file};
+use crate::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -67,6 +68,27 @@ pub struct Corpus {
     pub skeletons: BTreeMap<String, Skeleton>,
     /// Walks by name.
     pub walks: BTreeMap<String, Walk>,
+}
+
+impl Corpus {
+    /// Trains `subject`'s model on the named walks of the corpus.
+    pub fn train(
+        &self,
+        subject: &str,
+        names: &[String],
+        config: &TrainConfig,
+    ) -> Result<SubjectModel, String> {
+        let skeleton = &self.skeletons[subject];
+        let walks: Vec<TrainingWalk<'_>> = names
+            .iter()
+            .map(|name| TrainingWalk {
+                name,
+                skeleton,
+                motion: &self.walks[name].motion,
+            })
+            .collect();
+        train_subject(subject, &walks, config).map_err(|e| format!("{subject}: {e}"))
+    }
 }
 
 impl Manifest {

@@ -9,7 +9,7 @@ use super::rates::Proportion;
 use super::svg::{Axes, Series, line_chart};
 use crate::features::extract_features;
 use crate::mocap::Motion;
-use crate::model::{FrameRange, SubjectModel, TrainConfig, TrainingWalk, crop, train_subject};
+use crate::model::{FrameRange, SubjectModel, TrainConfig, crop};
 use crate::recognition::{DEFAULT_THRESHOLD, gallery_rate_hz, probe_at_rate, score_gallery};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -217,20 +217,7 @@ pub fn probe_conditions(
     let models = manifest
         .enrolled
         .par_iter()
-        .map(|subject| {
-            let skeleton = &corpus.skeletons[&subject.subject];
-            let walks: Vec<TrainingWalk<'_>> = subject
-                .train
-                .iter()
-                .map(|name| TrainingWalk {
-                    name,
-                    skeleton,
-                    motion: &corpus.walks[name].motion,
-                })
-                .collect();
-            train_subject(&subject.subject, &walks, config)
-                .map_err(|e| format!("{}: {e}", subject.subject))
-        })
+        .map(|subject| corpus.train(&subject.subject, &subject.train, config))
         .collect::<Result<Vec<SubjectModel>, String>>()?;
     let gallery: Vec<&SubjectModel> = models.iter().collect();
     let unseen: Vec<(&str, &Motion)> = manifest

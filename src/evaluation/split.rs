@@ -3,7 +3,7 @@
 use super::identification::ProbeScores;
 use super::manifest::Corpus;
 use crate::features::{FeatureLayout, extract_features};
-use crate::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use crate::model::{SubjectModel, TrainConfig};
 use crate::recognition::{dtw_distance, score_gallery};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -84,17 +84,7 @@ fn run_hmm(
         .gallery
         .par_iter()
         .map(|(subject, names)| {
-            let skeleton = &corpus.skeletons[subject];
-            let walks: Vec<TrainingWalk<'_>> = names
-                .iter()
-                .map(|name| TrainingWalk {
-                    name,
-                    skeleton,
-                    motion: &corpus.walks[name].motion,
-                })
-                .collect();
-            let model =
-                train_subject(subject, &walks, config).map_err(|e| format!("{subject}: {e}"));
+            let model = corpus.train(subject, names, config);
             tick();
             model
         })

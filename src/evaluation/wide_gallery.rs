@@ -10,8 +10,7 @@
 use super::identification::{OpenSet, ProbeScores};
 use super::manifest::{Corpus, Manifest};
 use super::verification::Verification;
-use crate::model::train_subject;
-use crate::model::{CohortStats, SubjectModel, TrainConfig, TrainingWalk, train_from_features};
+use crate::model::{CohortStats, SubjectModel, TrainConfig, train_from_features};
 use crate::recognition::{
     Cohort, RawScore, ScoreNormalisation, cohort_scores, normalise, stats_of, ubm_ratio,
 };
@@ -124,18 +123,7 @@ pub fn wide_gallery(
         .collect();
     let models = enrolled
         .par_iter()
-        .map(|(subject, names)| {
-            let skeleton = &corpus.skeletons[subject];
-            let walks: Vec<TrainingWalk<'_>> = names
-                .iter()
-                .map(|name| TrainingWalk {
-                    name,
-                    skeleton,
-                    motion: &corpus.walks[name].motion,
-                })
-                .collect();
-            train_subject(subject, &walks, config).map_err(|e| format!("{subject}: {e}"))
-        })
+        .map(|(subject, names)| corpus.train(subject, names, config))
         .collect::<Result<Vec<SubjectModel>, String>>()?;
     let people: Vec<String> = corpus.skeletons.keys().cloned().collect();
     let ubms = people
