@@ -55,7 +55,7 @@ pub fn real_models() -> Vec<SubjectModel> {
 
 /// Gallery member `index`: the real models first, then synthetic subjects, each a copy of a real
 /// model with its mean pose shifted by half a within-subject standard deviation per channel and
-/// its spreads scaled by up to ±10 % (deterministic).
+/// its spreads widened by up to 20 % (deterministic; narrower would go under the scale floor).
 pub fn member(real: &[SubjectModel], index: usize) -> SubjectModel {
     if index < real.len() {
         return real[index].clone();
@@ -67,7 +67,7 @@ pub fn member(real: &[SubjectModel], index: usize) -> SubjectModel {
     for d in 0..model.normalisation.dims() {
         let scale = model.normalisation.scale[d];
         model.normalisation.mean[d] += shift.sample(&mut rng) * scale;
-        model.normalisation.scale[d] = scale * rng.random_range(0.9..1.1);
+        model.normalisation.scale[d] = scale * rng.random_range(1.0..1.2);
     }
     model
 }
