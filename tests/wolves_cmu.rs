@@ -91,13 +91,11 @@ fn judge(gallery: &[&SubjectModel], person: &str, trial: &str) -> Identification
     .expect("identify")
 }
 
-#[test]
-fn the_broad_model_swallows_no_one() {
-    let models = gallery();
-    let refs: Vec<&SubjectModel> = models.iter().collect();
+/// Every unseen walk of the four enrolled people is matched as its person.
+fn assert_unseen_walks_matched(gallery: &[&SubjectModel]) {
     for (subject, trials) in SPLIT {
         for trial in &trials[3..] {
-            let result = judge(&refs, subject, trial);
+            let result = judge(gallery, subject, trial);
             assert_eq!(
                 result.subject.as_deref(),
                 Some(subject),
@@ -105,14 +103,26 @@ fn the_broad_model_swallows_no_one() {
             );
         }
     }
-    for (person, trial) in NEVER_ENROLLED {
-        let result = judge(&refs, person, trial);
+}
+
+/// Every listed walk comes back `unknown`.
+fn assert_unknown(gallery: &[&SubjectModel], walks: &[(&str, &str)]) {
+    for (person, trial) in walks {
+        let result = judge(gallery, person, trial);
         assert_eq!(
             result.decision,
             Decision::Unknown,
             "{person}_{trial}: {result:?}"
         );
     }
+}
+
+#[test]
+fn the_broad_model_swallows_no_one() {
+    let models = gallery();
+    let refs: Vec<&SubjectModel> = models.iter().collect();
+    assert_unseen_walks_matched(&refs);
+    assert_unknown(&refs, &NEVER_ENROLLED);
     // Leave one enrolled person out at a time: none of its walks is matched to anyone.
     let everyone: Vec<(&str, Vec<&str>)> = SPLIT
         .iter()
@@ -161,24 +171,8 @@ fn a_planted_wolf_captures_no_one_it_was_not_trained_on() {
     let models = gallery();
     let mut refs: Vec<&SubjectModel> = models[..4].iter().collect();
     refs.push(&wolf);
-    for (subject, trials) in SPLIT {
-        for trial in &trials[3..] {
-            let result = judge(&refs, subject, trial);
-            assert_eq!(
-                result.subject.as_deref(),
-                Some(subject),
-                "{subject}_{trial}: {result:?}"
-            );
-        }
-    }
-    for (person, trial) in [("26", "01"), ("27", "01")] {
-        let result = judge(&refs, person, trial);
-        assert_eq!(
-            result.decision,
-            Decision::Unknown,
-            "{person}_{trial}: {result:?}"
-        );
-    }
+    assert_unseen_walks_matched(&refs);
+    assert_unknown(&refs, &[("26", "01"), ("27", "01")]);
 }
 
 #[test]
