@@ -886,7 +886,7 @@ paths:
           - string
           - 'null'
       requestBody:
-        description: '`asf` (optional when a skeleton is stored) and one or more `amc` parts; plain or gzip'
+        description: '`asf` (optional when a skeleton is stored) and one or more `amc` parts, or one or more BVH walks (`bvh` or `amc` parts) and no `asf`; plain or gzip. A subject''s walks are all AMC on its ASF or all BVH on one rig'
         content:
           multipart/form-data:
             schema:
@@ -924,7 +924,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '422':
-          description: No file could be stored; `line`/`column` locate the error
+          description: 'No file could be stored; `line`/`column` locate the error. Type `layout-mismatch`: the walks are on another rig or format than the subject''s stored walks'
           content:
             application/problem+json:
               schema:
@@ -1987,8 +1987,8 @@ components:
           - 'null'
           format: binary
           description: |-
-            The AMC motion (plain or gzip). Sample uploads may repeat this part. Identify, verify and
-            positions also take a BVH here (recognised by its `HIERARCHY` start).
+            The AMC motion (plain or gzip). Sample uploads may repeat this part. A BVH is also taken
+            here (recognised by its `HIERARCHY` start).
         asf:
           type:
           - string
@@ -2003,8 +2003,8 @@ components:
           - 'null'
           format: binary
           description: |-
-            A BVH walk (plain or gzip), which carries its own skeleton: for identify, verify and
-            positions, instead of `asf` + `amc`. Sample uploads take AMC only.
+            A BVH walk (plain or gzip), which carries its own skeleton, instead of `asf` + `amc`.
+            Sample uploads may repeat this part.
   securitySchemes:
     bearer:
       type: http

@@ -1,5 +1,5 @@
 //! BVH walks over HTTP: positions of a BVH part without an ASF, its errors with line and column,
-//! and enrolment refusing BVH clearly (stored samples are AMC with the subject's ASF).
+//! and a subject enrolled, trained, identified and generated from BVH walks alone.
 
 #[path = "http_support.rs"]
 mod support;
@@ -68,25 +68,204 @@ async fn bvh_uploads_carry_their_own_skeleton() {
     assert_eq!(body["field"], "bvh", "{body}");
     assert_eq!(body["code"], "unknown-channel", "{body}");
 
+    server.stop();
+}
+
+async fn create(http: &reqwest::Client, server: &Server, id: &str) {
     let created = http
         .post(server.url("/v1/subjects"))
         .bearer_auth(ADMIN_KEY)
-        .json(&json!({"id": "07", "display_name": "Subject 07", "consent_ref": "consent-2026-001", "retain_until": "2099-12-31"}))
+        .json(&json!({"id": id, "display_name": "Someone", "consent_ref": "consent-2026-001"}))
         .send()
         .await
         .expect("create");
     assert_eq!(created.status(), 201);
-    let upload = http
-        .post(server.url("/v1/subjects/07/samples"))
+}
+
+async fn upload(
+    http: &reqwest::Client,
+    server: &Server,
+    id: &str,
+    asf: Option<Vec<u8>>,
+    walks: Vec<(String, Vec<u8>)>,
+) -> reqwest::Response {
+    http.post(server.url(&format!("/v1/subjects/{id}/samples")))
         .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(
-            Some(asf("07")),
-            vec![("07_01.bvh.gz".into(), bvh("07", "01"))],
-        ))
+        .multipart(walk_form(asf, walks))
         .send()
         .await
-        .expect("upload");
-    let body = problem(upload, 422, "invalid-request").await;
-    assert_eq!(body["field"], "bvh", "{body}");
+        .expect("upload")
+}
+
+async fn trained_version(http: &reqwest::Client, server: &Server, id: &str) -> Value {
+    let started = http
+        .post(server.url(&format!("/v1/subjects/{id}/train")))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("train");
+    assert_eq!(started.status(), 202);
+    let location = started.headers()["location"]
+        .to_str()
+        .expect("location")
+        .to_string();
+    for _ in 0..600 {
+        let job: Value = http
+            .get(server.url(&location))
+            .bearer_auth(ADMIN_KEY)
+            .send()
+            .await
+            .expect("job")
+            .json()
+            .await
+            .expect("json");
+        if job["state"] != "queued" && job["state"] != "running" {
+            assert_eq!(job["state"], "succeeded", "{job}");
+            return job;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    }
+    panic!("training of {id} did not finish");
+}
+
+async fn identify(http: &reqwest::Client, server: &Server, walk: Vec<u8>) -> Value {
+    let response = http
+        .post(server.url("/v1/identify"))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(bvh_form("bvh", walk))
+        .send()
+        .await
+        .expect("identify");
+    assert_eq!(response.status(), 200);
+    response.json().await.expect("json")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_subject_enrolled_from_bvh_is_identified_and_walks_on_its_rig() {
+    let dir = temp_dir("bvh-enroll");
+    let server = Server::start(Options::new(dir.join("db.sqlite")));
+    let http = client();
+    create(&http, &server, "b07").await;
+
+    // BVH walks carry their rig: no `asf` part, and sending one is refused.
+    let refused = upload(
+        &http,
+        &server,
+        "b07",
+        Some(asf("07")),
+        vec![("07_01.bvh.gz".into(), bvh("07", "01"))],
+    )
+    .await;
+    assert_eq!(
+        problem(refused, 422, "invalid-request").await["field"],
+        "asf"
+    );
+    let mixed = upload(
+        &http,
+        &server,
+        "b07",
+        None,
+        vec![
+            ("07_01.bvh.gz".into(), bvh("07", "01")),
+            ("07_02.amc.gz".into(), amc("07", "02")),
+        ],
+    )
+    .await;
+    assert_eq!(problem(mixed, 422, "invalid-request").await["field"], "amc");
+
+    let walks: Vec<(String, Vec<u8>)> = ["01", "02", "03"]
+        .iter()
+        .map(|tt| (format!("07_{tt}.bvh.gz"), bvh("07", tt)))
+        .collect();
+    let stored = upload(&http, &server, "b07", None, walks).await;
+    assert_eq!(stored.status(), 201);
+    let stored: Value = stored.json().await.expect("json");
+    let samples = stored["samples"].as_array().expect("samples");
+    assert_eq!(samples.len(), 3, "{stored}");
+    assert_eq!(
+        samples[0]["frames"], 316,
+        "the T-pose frame is dropped: {stored}"
+    );
+
+    // The same person's AMC, or an ASF, on a subject whose walks are BVH: another rig.
+    let amc_walk = upload(
+        &http,
+        &server,
+        "b07",
+        Some(asf("07")),
+        vec![("07_04.amc.gz".into(), amc("07", "04"))],
+    )
+    .await;
+    problem(amc_walk, 422, "layout-mismatch").await;
+    let skeleton = http
+        .put(server.url("/v1/subjects/b07/skeleton"))
+        .bearer_auth(ADMIN_KEY)
+        .body(asf("07"))
+        .send()
+        .await
+        .expect("skeleton");
+    problem(skeleton, 422, "layout-mismatch").await;
+
+    // A stored BVH sample replays as positions.
+    let sample = samples[0]["id"].as_str().expect("id");
+    let positions = http
+        .get(server.url(&format!("/v1/subjects/b07/samples/{sample}/positions")))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("positions");
+    assert_eq!(positions.status(), 200);
+    let text = positions.text().await.expect("body");
+    let head: Value = serde_json::from_str(text.lines().next().expect("header")).expect("json");
+    assert_eq!(head["frame_count"], 316, "{head}");
+
+    trained_version(&http, &server, "b07").await;
+    for tt in ["04", "05", "06", "07"] {
+        let answer = identify(&http, &server, bvh("07", tt)).await;
+        assert_eq!(answer["decision"], "match", "07_{tt}: {answer}");
+        assert_eq!(answer["subject_id"], "b07", "07_{tt}: {answer}");
+    }
+    for (ss, tt) in [("02", "01"), ("02", "02"), ("05", "01"), ("06", "01")] {
+        let answer = identify(&http, &server, bvh(ss, tt)).await;
+        assert_eq!(answer["decision"], "unknown", "{ss}_{tt}: {answer}");
+    }
+
+    // Generated walks are on the subject's own rig.
+    let generated = http
+        .post(server.url("/v1/subjects/b07/generate"))
+        .bearer_auth(ADMIN_KEY)
+        .json(&json!({"cycles": 2, "seed": 3, "format": "bvh"}))
+        .send()
+        .await
+        .expect("generate");
+    assert_eq!(generated.status(), 200);
+    let text = generated.text().await.expect("body");
+    assert!(
+        text.starts_with("HIERARCHY"),
+        "{}",
+        &text[..40.min(text.len())]
+    );
+    assert!(text.contains("JOINT LeftUpLeg"), "the BVH rig's joints");
+
+    // A subject whose walks are AMC refuses BVH walks.
+    create(&http, &server, "a07").await;
+    let first = upload(
+        &http,
+        &server,
+        "a07",
+        Some(asf("07")),
+        vec![("07_01.amc.gz".into(), amc("07", "01"))],
+    )
+    .await;
+    assert_eq!(first.status(), 201);
+    let bvh_walk = upload(
+        &http,
+        &server,
+        "a07",
+        None,
+        vec![("07_02.bvh.gz".into(), bvh("07", "02"))],
+    )
+    .await;
+    problem(bvh_walk, 422, "layout-mismatch").await;
     server.stop();
 }

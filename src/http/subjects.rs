@@ -294,7 +294,9 @@ struct SampleList {
     params(("subject_id" = String, Path),
         ("Idempotency-Key" = Option<String>, Header, description = "Makes retries safe")),
     request_body(content = WalkForm, content_type = "multipart/form-data",
-        description = "`asf` (optional when a skeleton is stored) and one or more `amc` parts; plain or gzip"),
+        description = "`asf` (optional when a skeleton is stored) and one or more `amc` parts, or one or more \
+            BVH walks (`bvh` or `amc` parts) and no `asf`; plain or gzip. A subject's walks are all AMC on its \
+            ASF or all BVH on one rig"),
     responses(
         (status = 201, description = "At least one sample stored; per-file results", body = UploadResult),
         (status = 404, description = "No such subject", body = Problem, content_type = "application/problem+json"),
@@ -304,7 +306,8 @@ struct SampleList {
             were stored", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Body too large, or its files decompress to more than the request's budget", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "Not multipart/form-data", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "No file could be stored; `line`/`column` locate the error", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "No file could be stored; `line`/`column` locate the error. Type \
+            `layout-mismatch`: the walks are on another rig or format than the subject's stored walks", body = Problem, content_type = "application/problem+json"),
     ),
     security(("bearer" = ["enroll"])))]
 async fn upload_samples(

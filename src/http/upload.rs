@@ -24,12 +24,12 @@ pub struct WalkForm {
     /// not needed with a BVH walk.
     #[schema(value_type = Option<String>, format = Binary)]
     asf: Option<Vec<u8>>,
-    /// The AMC motion (plain or gzip). Sample uploads may repeat this part. Identify, verify and
-    /// positions also take a BVH here (recognised by its `HIERARCHY` start).
+    /// The AMC motion (plain or gzip). Sample uploads may repeat this part. A BVH is also taken
+    /// here (recognised by its `HIERARCHY` start).
     #[schema(value_type = Option<String>, format = Binary)]
     amc: Option<Vec<u8>>,
-    /// A BVH walk (plain or gzip), which carries its own skeleton: for identify, verify and
-    /// positions, instead of `asf` + `amc`. Sample uploads take AMC only.
+    /// A BVH walk (plain or gzip), which carries its own skeleton, instead of `asf` + `amc`.
+    /// Sample uploads may repeat this part.
     #[schema(value_type = Option<String>, format = Binary)]
     bvh: Option<Vec<u8>>,
 }

@@ -1,6 +1,6 @@
-//! Walk generation for the HTTP layer: the subject's active model and stored skeleton produce a
-//! walk on the CPU pool, encoded there in full (its length is bounded), so no worker ever waits
-//! for a client; the HTTP layer sends it in chunks.
+//! Walk generation for the HTTP layer: the subject's active model and stored skeleton (or the rig
+//! of a BVH-enrolled model) produce a walk on the CPU pool, encoded there in full (its length is
+//! bounded), so no worker ever waits for a client; the HTTP layer sends it in chunks.
 
 use super::{Principal, Scope, Service, ServiceError, walks};
 use crate::generation::{
@@ -84,26 +84,39 @@ impl Service {
             return Err(ServiceError::invalid("cycles", "must be between 1 and 50"));
         }
         let registered = self.active_model(subject_id).await?;
-        let asf = self
-            .store()
-            .subject_skeleton(subject_id)
-            .await?
-            .ok_or_else(|| {
-                ServiceError::NotReady(format!("subject `{subject_id}` has no stored skeleton"))
-            })?;
+        let model = self.full_model(&registered).await?;
+        // A BVH-enrolled subject walks on the rig its model keeps; others on their stored ASF.
+        let asf = match &model.rig {
+            Some(_) => None,
+            None => Some(
+                self.store()
+                    .subject_skeleton(subject_id)
+                    .await?
+                    .ok_or_else(|| {
+                        ServiceError::NotReady(format!(
+                            "subject `{subject_id}` has no stored skeleton"
+                        ))
+                    })?,
+            ),
+        };
         let limits = self.config().walks.clone();
         let options = GenerateOptions {
             max_frames: self.config().max_generated_frames,
             ..GenerateOptions::new(request.cycles, request.seed, request.method)
         };
-        let model = self.full_model(&registered).await?;
         let version = registered.version;
         let subject = registered.subject_id.clone();
         let (frames, body) = self
             .cpu
             .run(move || -> Result<(usize, Vec<u8>), ServiceError> {
-                let skeleton =
-                    walks::read_skeleton(&asf, &limits, &mut walks::Budget::new(&limits))?;
+                let skeleton = match &model.rig {
+                    Some(rig) => rig.clone(),
+                    None => walks::read_skeleton(
+                        asf.as_deref().unwrap_or_default(),
+                        &limits,
+                        &mut walks::Budget::new(&limits),
+                    )?,
+                };
                 let input = model
                     .generation_input(&skeleton)
                     .map_err(|e| ServiceError::NotReady(e.to_string()))?;

@@ -6,10 +6,16 @@ use super::{Principal, Scope, Service};
 use crate::features::FeatureLayout;
 use crate::store::{ModelRow, SubjectRow};
 
-/// Fails unless two skeletons have the same joint-angle channels.
+/// What [`same_layout`] compares an ASF with.
+pub(super) const STORED_SKELETON: &str = "the subject's stored skeleton";
+/// What [`same_layout`] compares a BVH rig with.
+pub(super) const STORED_RIG: &str = "the rig of the subject's stored walks";
+
+/// Fails unless two skeletons have the same joint-angle channels; `stored_is` names the first.
 pub(super) fn same_layout(
     stored: &crate::mocap::Skeleton,
     new: &crate::mocap::Skeleton,
+    stored_is: &str,
 ) -> Result<(), ServiceError> {
     let (old, new) = (
         FeatureLayout::joint_angles(stored),
@@ -19,7 +25,7 @@ pub(super) fn same_layout(
         let (missing, extra) = old.difference(&new);
         return Err(ServiceError::LayoutMismatch(
             crate::features::FeatureError::LayoutMismatch { missing, extra }.to_string()
-                + " (compared with the subject's stored skeleton)",
+                + &format!(" (compared with {stored_is})"),
         ));
     }
     Ok(())
@@ -109,6 +115,18 @@ impl Service {
             .subject_skeleton(subject_id)
             .await
             .map_err(|e| ServiceError::from_store(e, "subject", subject_id))?;
+        if let Some(first) = self.store().samples_of(subject_id).await?.first()
+            && self
+                .store()
+                .sample_blob(subject_id, &first.id)
+                .await?
+                .skeleton_asf
+                .is_empty()
+        {
+            return Err(ServiceError::LayoutMismatch(
+                "the subject's walks are BVH, which carry their own rig".into(),
+            ));
+        }
         let model_layout = match self.registry().get(subject_id) {
             Some(entry) => Some(self.full_model(&entry).await?.layout.clone()),
             None => None,
@@ -129,7 +147,7 @@ impl Service {
                 if let Some(bytes) = &stored {
                     let old =
                         walks::read_skeleton(bytes, &limits, &mut walks::Budget::new(&limits))?;
-                    same_layout(&old, &skeleton)?;
+                    same_layout(&old, &skeleton, STORED_SKELETON)?;
                 }
                 if let Some(expected) = &model_layout
                     && *expected != layout

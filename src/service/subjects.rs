@@ -1,6 +1,7 @@
 //! Subjects and their samples: creation, listing, uploads with quality reports, erasure.
 
 use super::error::ServiceError;
+use super::subject_models::{STORED_RIG, STORED_SKELETON, same_layout};
 use super::time::{is_date, now_ms, random_hex, today};
 use super::walks::{self, Quality};
 use super::{Principal, Scope, Service};
@@ -100,6 +101,48 @@ fn check_text(field: &str, value: &str, max: usize) -> Result<(), ServiceError> 
         ));
     }
     Ok(())
+}
+
+/// Frames, quality report and motion digest of a walk read from an upload.
+type ReadWalk = (usize, Quality, String);
+
+/// One uploaded file: its name, bytes, and what reading it gave.
+type UploadedFile = (String, Vec<u8>, Result<ReadWalk, ServiceError>);
+
+fn read_result(walk: &walks::Walk) -> ReadWalk {
+    (
+        walk.motion.frames(),
+        walks::quality(walk, None),
+        walks::content_sha256(&walk.motion),
+    )
+}
+
+/// Reads BVH walks, each on its own rig, which must be the rig of the subject's stored walks (or,
+/// for a subject with none, of the upload's first readable walk).
+fn read_bvh_walks(
+    files: Vec<(String, Vec<u8>)>,
+    mut rig: Option<crate::mocap::Skeleton>,
+    limits: &walks::WalkLimits,
+) -> Result<Vec<UploadedFile>, ServiceError> {
+    let mut budget = walks::Budget::new(limits);
+    let mut results = Vec::with_capacity(files.len());
+    for (name, bytes) in files {
+        let read = match walks::read_any_walk(None, &bytes, limits, &mut budget) {
+            Err(error @ ServiceError::PayloadTooLarge(_)) => return Err(error),
+            Err(error) => Err(error),
+            Ok(walk) => match &rig {
+                Some(rig) => {
+                    same_layout(rig, &walk.skeleton, STORED_RIG).map(|()| read_result(&walk))
+                }
+                None => {
+                    rig = Some(walk.skeleton.clone());
+                    Ok(read_result(&walk))
+                }
+            },
+        };
+        results.push((name, bytes, read));
+    }
+    Ok(results)
 }
 
 impl Service {
@@ -236,17 +279,65 @@ impl Service {
         let limits = self.config().walks.clone();
         let new_asf = upload.asf.clone();
         let amcs = upload.amcs;
+        // A subject's walks are all on one rig: the first stored walk says which.
+        let first_stored = match self.store().samples_of(subject_id).await?.first() {
+            Some(sample) => Some(self.store().sample_blob(subject_id, &sample.id).await?),
+            None => None,
+        };
         // Parse on the CPU pool: the skeleton once, then the motions one at a time (each is
         // dropped once its quality is known), all within the request's decompression budget.
         let parsed = self
             .cpu
             .run(move || -> Result<_, ServiceError> {
-                // Stored samples are AMC against the subject's ASF; BVH enrolment is the CLI's.
-                if amcs.iter().any(|(_, bytes)| walks::is_bvh(bytes)) {
-                    return Err(ServiceError::invalid(
-                        "bvh",
-                        "samples are stored as AMC with the subject's ASF; enrol BVH walks with \
-                         `gaitkeeper train` (identify, verify and positions take BVH)",
+                let bvh = amcs.iter().filter(|(_, bytes)| walks::is_bvh(bytes)).count();
+                if bvh > 0 {
+                    if bvh < amcs.len() {
+                        return Err(ServiceError::invalid(
+                            "amc",
+                            "an upload holds AMC walks or BVH walks, not both",
+                        ));
+                    }
+                    if new_asf.is_some() {
+                        return Err(ServiceError::invalid(
+                            "asf",
+                            "BVH walks carry their own skeleton: send them without an `asf` part",
+                        ));
+                    }
+                    let stored_rig = match &first_stored {
+                        Some(blob) if !blob.skeleton_asf.is_empty() => {
+                            return Err(ServiceError::LayoutMismatch(
+                                "the subject's walks are AMC on its ASF skeleton; a subject's \
+                                 walks are all AMC or all BVH of one rig"
+                                    .into(),
+                            ));
+                        }
+                        Some(blob) => Some(
+                            walks::read_any_motion(
+                                None,
+                                &blob.amc,
+                                &limits,
+                                &mut walks::Budget::new(&limits),
+                            )?
+                            .0,
+                        ),
+                        None if stored_asf.is_some() => {
+                            return Err(ServiceError::LayoutMismatch(
+                                "the subject has an ASF skeleton: its walks are AMC on it".into(),
+                            ));
+                        }
+                        None => None,
+                    };
+                    let results = read_bvh_walks(amcs, stored_rig, &limits)?;
+                    return Ok((Vec::new(), results));
+                }
+                if first_stored
+                    .as_ref()
+                    .is_some_and(|blob| blob.skeleton_asf.is_empty())
+                {
+                    return Err(ServiceError::LayoutMismatch(
+                        "the subject's walks are BVH; a subject's walks are all AMC or all BVH \
+                         of one rig"
+                            .into(),
                     ));
                 }
                 let mut budget = walks::Budget::new(&limits);
@@ -262,7 +353,7 @@ impl Service {
                     (Some(bytes), stored) => {
                         let skeleton = walks::read_skeleton(bytes, &limits, &mut budget)?;
                         if let Some(stored) = &stored {
-                            super::subject_models::same_layout(stored, &skeleton)?;
+                            same_layout(stored, &skeleton, STORED_SKELETON)?;
                         }
                         (skeleton, bytes.clone())
                     }
@@ -278,11 +369,7 @@ impl Service {
                 for (name, bytes) in amcs {
                     let read = match walks::read_walk(skeleton.clone(), &bytes, &limits, &mut budget)
                     {
-                        Ok(walk) => Ok((
-                            walk.motion.frames(),
-                            walks::quality(&walk, None),
-                            walks::content_sha256(&walk.motion),
-                        )),
+                        Ok(walk) => Ok(read_result(&walk)),
                         Err(error @ ServiceError::PayloadTooLarge(_)) => return Err(error),
                         Err(error) => Err(error),
                     };

@@ -270,8 +270,9 @@ impl Service {
                 let mut frames = 0usize;
                 for blob in &blobs {
                     let mut budget = walks::Budget::new(&limits);
-                    let skeleton = walks::read_skeleton(&blob.skeleton_asf, &limits, &mut budget)?;
-                    let walk = walks::read_walk(skeleton, &blob.amc, &limits, &mut budget)?;
+                    // A BVH sample carries its rig (and is stored without an ASF).
+                    let asf = Some(blob.skeleton_asf.as_slice()).filter(|asf| !asf.is_empty());
+                    let walk = walks::read_any_walk(asf, &blob.amc, &limits, &mut budget)?;
                     frames += walk.motion.frames();
                     if frames > max_frames {
                         return Err(ServiceError::invalid(
@@ -299,6 +300,10 @@ impl Service {
                 let mut model =
                     train_subject_with_progress(&subject_id, &training, &config, &progress)
                         .map_err(invalid)?;
+                // A subject enrolled from BVH keeps the rig, so that their generated walks use it.
+                if blobs[0].skeleton_asf.is_empty() {
+                    model.rig = Some(walks_read[0].1.skeleton.clone());
+                }
                 check_enrollment(&mut model, &training, shipped_background()).map_err(invalid)?;
                 crate::recognition::calibrate(&mut model);
                 model.validate().map_err(invalid)?;
