@@ -231,6 +231,17 @@ fn hierarchy_errors() {
         right_hip,
         Some(8),
     );
+    // A joint may not take the name of the root segment the rig gets (found by the fuzzer).
+    let doc = Doc::new();
+    let toe = doc.line_of("JOINT LeftToeBase");
+    let column = 1 + doc.text(toe).find("LeftToeBase").expect("joint name");
+    check(
+        doc.replace(toe, "LeftToeBase", "Root"),
+        strict(),
+        "duplicate-bone",
+        toe,
+        Some(column),
+    );
     let doc = Doc::new();
     let end_site = doc.line_of("End Site");
     check(

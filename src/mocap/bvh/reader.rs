@@ -128,7 +128,9 @@ impl Hierarchy<'_> {
         if name_word.text == "{" || name_word.text == "}" {
             return Err(name_word.unexpected("a joint name"));
         }
-        if !self.names.insert(name_word.text.clone()) {
+        // `root` names the root segment of the skeleton a BVH becomes, as in an ASF.
+        let reserved = parent.is_some() && name_word.text.eq_ignore_ascii_case("root");
+        if reserved || !self.names.insert(name_word.text.clone()) {
             return Err(name_word.error(ParseErrorKind::DuplicateBone {
                 name: truncate_for_message(&name_word.text),
             }));
