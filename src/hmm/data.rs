@@ -22,8 +22,9 @@ pub(crate) fn frames_as_columns(
         });
     }
     let xt = transpose(x);
-    // Fast check on the contiguous input; the error names the first bad entry in frame order.
-    if !x.as_slice().iter().all(|v| v.is_finite())
+    // Fast check on the contiguous input (branch-free, so it vectorises); the error names the
+    // first bad entry in frame order.
+    if !x.as_slice().iter().fold(true, |ok, v| ok & v.is_finite())
         && let Some(pos) = xt.iter().position(|v| !v.is_finite())
     {
         return Err(HmmError::NonFinite {

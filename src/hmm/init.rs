@@ -36,15 +36,24 @@ impl Pooled {
             data.as_mut_slice()[off * d..(off + c.ncols()) * d].copy_from_slice(c.as_slice());
             off += c.ncols();
         }
-        let mean: DVector<f64> = data.column_mean();
-        let mut var = DVector::zeros(d);
-        for x in data.as_slice().chunks_exact(d.max(1)) {
-            for ((v, xk), mk) in var.iter_mut().zip(x).zip(mean.iter()) {
+        // Plain slice loops (nalgebra's element iterators cost a branch per element); the mean
+        // accumulates `x / n` in frame order like `column_mean`, so the bits are the same.
+        let frames = data.as_slice().chunks_exact(d.max(1));
+        let inv_n = 1.0 / n as f64;
+        let mut mean = vec![0.0f64; d];
+        for x in frames.clone() {
+            for (m, xk) in mean.iter_mut().zip(x) {
+                *m += inv_n * xk;
+            }
+        }
+        let mut var = vec![0.0f64; d];
+        for x in frames {
+            for ((v, xk), mk) in var.iter_mut().zip(x).zip(&mean) {
                 let r = xk - mk;
                 *v += r * r;
             }
         }
-        let global_var = var / n.max(1) as f64;
+        let global_var = DVector::from_vec(var) / n.max(1) as f64;
         Pooled {
             data,
             lengths,
@@ -412,6 +421,28 @@ fn permutations(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pooled_moments_are_nalgebras_bit_for_bit() {
+        let cols: Vec<DMatrix<f64>> = [37, 5, 80]
+            .iter()
+            .enumerate()
+            .map(|(s, &t)| {
+                DMatrix::from_fn(13, t, |r, c| {
+                    ((r * 7 + c * 3 + s) as f64 * 0.37).sin() * 40.0 + 1e3 * (r % 3) as f64
+                })
+            })
+            .collect();
+        let pooled = Pooled::new(&cols);
+        let mean = pooled.data.column_mean();
+        let mut var = DVector::zeros(13);
+        for x in pooled.data.column_iter() {
+            var += (x - &mean).map(|r| r * r);
+        }
+        let want = var / pooled.data.ncols() as f64;
+        assert_eq!(pooled.data.ncols(), 122);
+        assert_eq!(pooled.global_var, want);
+    }
 
     #[test]
     fn recovers_a_scrambled_cycle() {
