@@ -9,6 +9,7 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 
 use super::HmmError;
+use super::blocked::lower_triangular_times;
 use super::covariance::Covariance;
 use super::distance::sq_dist;
 
@@ -509,7 +510,7 @@ pub(crate) fn log_densities(
                 chol_inv, log_norm, ..
             } => {
                 centre_into(&mut resid, xt, means.column(j).as_slice());
-                let y = chol_inv * &resid;
+                let y = lower_triangular_times(chol_inv, &resid);
                 for t in 0..t_len {
                     let c = &y.as_slice()[t * d..(t + 1) * d];
                     out[(j, t)] = log_norm - 0.5 * sum_sq(c);

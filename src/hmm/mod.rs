@@ -7,6 +7,7 @@
 // Index loops over states and features read better than iterator chains in these kernels.
 #![allow(clippy::needless_range_loop)]
 
+mod blocked;
 mod conditional;
 mod covariance;
 mod data;

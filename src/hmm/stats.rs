@@ -2,12 +2,13 @@
 //!
 //! Moments are taken about the current means (`r = x - m_old`), so the new covariance
 //! `E[r r^T] - delta delta^T` (with `delta = m_new - m_old`) does not cancel catastrophically.
-//! Full moments are one weighted product `R diag(gamma) R^T` per state.
+//! Full moments are one weighted product `R diag(gamma) R^T` per state, its lower blocks only.
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 use super::HmmError;
+use super::blocked::symmetric_product;
 use super::diag_moments::diag_moments;
 use super::emission::centre_into;
 use super::forward_backward::forward_backward;
@@ -97,7 +98,7 @@ fn sequence_stats(
                 }
             }
             let rt = resid.transpose();
-            st.second_full[j].gemm(1.0, &resid, &rt, 0.0);
+            st.second_full[j] = symmetric_product(&resid, &rt);
             for k in 0..d {
                 st.second_diag[(k, j)] = st.second_full[j][(k, k)];
             }
