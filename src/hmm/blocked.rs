@@ -32,6 +32,9 @@ pub(crate) fn symmetric_product(r: &DMatrix<f64>, rt: &DMatrix<f64>) -> DMatrix<
         let i1 = i0 + h;
         c.view_mut((i0, 0), (h, i1))
             .gemm(1.0, &r.rows(i0, h), &rt.columns(0, i1), 0.0);
+    }
+    for i0 in (0..d).step_by(BLOCK) {
+        let i1 = (i0 + BLOCK).min(d);
         for j in i1..d {
             for i in i0..i1 {
                 c[(i, j)] = c[(j, i)];
