@@ -78,9 +78,7 @@ pub struct FitOptions {
     pub startprob_prior: f64,
     /// A state whose expected frame count is below this keeps its previous parameters. Default 1e-3.
     pub min_occupancy: f64,
-    /// k-means++ restarts of the default initialiser (the lowest inertia wins). Default 1: on the
-    /// 140 three-walk training sets of the four evaluated subjects (3 EM restarts each), 1 ended
-    /// above 5 in 24 fits and below in 11, and 5 cost a fifth of every fit.
+    /// k-means++ restarts of the default initialiser. Default 5.
     pub kmeans_restarts: usize,
     /// Lloyd iterations of the initialisers (the paper's value is 100). Default 100.
     pub kmeans_max_iter: usize,
@@ -120,7 +118,7 @@ impl FitOptions {
             transmat_prior: 1.0,
             startprob_prior: 1.0,
             min_occupancy: 1e-3,
-            kmeans_restarts: 1,
+            kmeans_restarts: 5,
             kmeans_max_iter: 100,
             plain_ml: false,
             parallel: true,
@@ -153,7 +151,7 @@ impl FitOptions {
         startprob_prior: f64);
     setter!(/// Minimum occupancy before a state keeps its parameters (default 1e-3).
         min_occupancy: f64);
-    setter!(/// k-means++ restarts (default 1).
+    setter!(/// k-means++ restarts (default 5).
         kmeans_restarts: usize);
     setter!(/// Lloyd iterations (default 100).
         kmeans_max_iter: usize);
