@@ -1,9 +1,10 @@
-//! Builds the shipped impostor cohort (every person) and universal background model (everyone but
-//! the four people the walk-through and tests enroll) from `data/cmu`:
-//! `cargo run --example build_cohort` writes `data/cohort/cohort.bin.gz` and `data/cohort/ubm.json.gz`.
+//! Builds the shipped impostor cohort (every person) and universal background models (everyone but
+//! the four people the walk-through and tests enroll; one of joint angles, one of segment
+//! directions) from `data/cmu`: `cargo run --example build_cohort` writes
+//! `data/cohort/cohort.bin.gz`, `data/cohort/ubm.json.gz` and `data/cohort/ubm_segments.json.gz`.
 
 use anyhow::{Context, Result, ensure};
-use gaitkeeper::features::{FeatureLayout, extract_features};
+use gaitkeeper::features::{FeatureLayout, extract_features, segment_features, segment_layout};
 use gaitkeeper::mocap::{ReadOptions, read_amc_file, read_asf_file};
 use gaitkeeper::model::{TrainConfig, train_from_features};
 use gaitkeeper::recognition::Cohort;
@@ -24,6 +25,7 @@ fn main() -> Result<()> {
     let index = std::fs::read_to_string(data.join("index.tsv")).context("index.tsv")?;
     let mut layout: Option<FeatureLayout> = None;
     let mut walks = Vec::new();
+    let mut segment_walks = Vec::new();
     for line in index.lines().skip(1).filter(|l| !l.trim().is_empty()) {
         let cols: Vec<&str> = line.split('\t').collect();
         let (person, trial) = (cols[0], cols[1]);
@@ -36,6 +38,10 @@ fn main() -> Result<()> {
         ensure!(*layout == own, "{person}: another joint layout");
         let raw = extract_features(&motion, layout)?;
         walks.push((person.to_string(), format!("{person}_{trial}"), raw));
+        if !NOT_IN_BACKGROUND.contains(&person) {
+            let segments = segment_features(&skeleton, &motion)?;
+            segment_walks.push((person.to_string(), format!("{person}_{trial}"), segments));
+        }
     }
     let layout = layout.context("no walks")?;
     let cohort = Cohort::from_walks(layout.clone(), &walks);
@@ -66,15 +72,32 @@ fn main() -> Result<()> {
     let names = background.walks.iter().map(|w| w.name.clone()).collect();
     let raw: Vec<_> = background.walks.iter().map(|w| w.raw.clone()).collect();
     let ubm = train_from_features("ubm", layout, names, &raw, &config)?;
-    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
-    encoder.write_all(ubm.to_json().as_bytes())?;
-    let gzip = encoder.finish()?;
-    std::fs::write(out.join("ubm.json.gz"), &gzip)?;
+    write_model(&out.join("ubm.json.gz"), &ubm)?;
     println!(
-        "ubm: {UBM_STATES} states, {} windows of {}, {} bytes",
+        "ubm: {UBM_STATES} states, {} windows of {}",
         background.walks.len(),
         background.people().join(" "),
-        gzip.len()
     );
+    // The same people's windows in the segment layout (cut as the cohort cuts them).
+    let segments = Cohort::from_walks(segment_layout(), &segment_walks);
+    let names = segments.walks.iter().map(|w| w.name.clone()).collect();
+    let raw: Vec<_> = segments.walks.iter().map(|w| w.raw.clone()).collect();
+    let ubm = train_from_features("ubm", segment_layout(), names, &raw, &config)?;
+    write_model(&out.join("ubm_segments.json.gz"), &ubm)?;
+    println!(
+        "segment ubm: {UBM_STATES} states, {} windows of {}",
+        segments.walks.len(),
+        segments.people().join(" "),
+    );
+    Ok(())
+}
+
+/// Writes a model as gzip-compressed JSON.
+fn write_model(path: &std::path::Path, model: &gaitkeeper::model::SubjectModel) -> Result<()> {
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    encoder.write_all(model.to_json().as_bytes())?;
+    let gzip = encoder.finish()?;
+    std::fs::write(path, &gzip)?;
+    println!("{}: {} bytes", path.display(), gzip.len());
     Ok(())
 }

@@ -3,8 +3,9 @@
 use anyhow::{Result, anyhow};
 use clap::Args;
 use gaitkeeper::evaluation::{
-    EvalOptions, Manifest, evaluate, paper_table, read_wide_manifest, wide_gallery,
-    wide_gallery_markdown, write_report,
+    EvalOptions, Manifest, cross_format, cross_format_markdown, evaluate, load_bvh_walks,
+    paper_table, read_wide_manifest, segment_configuration, wide_gallery, wide_gallery_markdown,
+    write_report,
 };
 use gaitkeeper::model::TrainConfig;
 use gaitkeeper::recognition::{Cohort, ScoreNormalisation};
@@ -43,6 +44,13 @@ pub struct EvalArgs {
     /// Skip the wide-gallery protocol.
     #[arg(long)]
     no_wide: bool,
+    /// BVH conversions of manifest walks (`index.tsv` with subject, trial, file) for the
+    /// cross-format protocol (`cross-format.md` in the report folder).
+    #[arg(long, default_value = "data/cmu-bvh")]
+    bvh_data: PathBuf,
+    /// Skip the cross-format protocol.
+    #[arg(long)]
+    no_cross_format: bool,
     /// The normalisation whose wolf and lamb rates the wide-gallery report details.
     #[arg(long, default_value_t = ScoreNormalisation::default())]
     normalisation: ScoreNormalisation,
@@ -99,6 +107,41 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         std::fs::write(
             args.out.join("wide-gallery.json"),
             serde_json::to_string_pretty(&result)?,
+        )?;
+        println!("{table}");
+    }
+    if !args.no_cross_format {
+        let mut people = manifest.subjects();
+        people.extend(manifest.impostors.iter().map(|i| i.subject.clone()));
+        let bvh = load_bvh_walks(&args.bvh_data, &people).map_err(|e| anyhow!(e))?;
+        let mut results = Vec::new();
+        for (name, config) in [
+            ("default (joint angles)", TrainConfig::default()),
+            ("segment directions", segment_configuration()),
+        ] {
+            results.extend(
+                cross_format(&manifest, &corpus, &bvh, name, &config).map_err(|e| anyhow!(e))?,
+            );
+        }
+        let table = cross_format_markdown(&results);
+        std::fs::write(
+            args.out.join("cross-format.md"),
+            format!(
+                "# Cross-format: enrolled from one format, identified from the other\n\n\
+                 Subjects with a BVH of every walk ({}) are enrolled from their training walks \
+                 in one format and probed with their test walks in the other; the other \
+                 subjects are enrolled from AMC; never-enrolled people's walks in the probe \
+                 format are the impostors. Decisions as `identify` makes them (ubm \
+                 normalisation, default threshold, quality gate).\n\n{table}",
+                results
+                    .first()
+                    .map(|r| r.crossed.join(", "))
+                    .unwrap_or_default()
+            ),
+        )?;
+        std::fs::write(
+            args.out.join("cross-format.json"),
+            serde_json::to_string_pretty(&results)?,
         )?;
         println!("{table}");
     }

@@ -4,7 +4,7 @@ use super::features_csv::read_sequences;
 use super::input::ReadArgs;
 use anyhow::{Context, Result, ensure};
 use clap::Args;
-use gaitkeeper::features::{FeatureLayout, Scaling};
+use gaitkeeper::features::{FeatureKind, FeatureLayout, Scaling};
 use gaitkeeper::hmm::{CovarianceKind, InitMethod, Topology};
 use gaitkeeper::mocap::WalkFormat;
 use gaitkeeper::model::{
@@ -68,6 +68,11 @@ pub struct TrainArgs {
     /// Weigh each joint angle by its spread over the training walks (diag or spherical only).
     #[arg(long)]
     joint_weighting: bool,
+    /// Feature layout: joint-angles (the skeleton's own dof angles; scores walks of the same
+    /// skeleton layout, and generates) or segments (directions of the body's segments, the same
+    /// from any rig: AMC and BVH walks score against each other; cannot generate).
+    #[arg(long, default_value = "joint-angles", conflicts_with = "features")]
+    layout: FeatureKind,
     /// Train on whole walks, turns, stops and other steps included (default: the steady forward
     /// walking of each walk only).
     #[arg(long)]
@@ -94,6 +99,7 @@ impl TrainArgs {
             pca_components: self.pca,
             joint_weighting: self.joint_weighting,
             steady_walking: !self.whole_walks,
+            features: self.layout,
             ..TrainConfig::default()
         }
     }

@@ -1,5 +1,6 @@
 //! Biometric evaluation: identification and verification rates, intervals, tests, protocols, reports.
 
+mod cross_format;
 mod identification;
 mod manifest;
 mod probe_conditions;
@@ -11,6 +12,10 @@ mod svg;
 mod verification;
 mod wide_gallery;
 
+pub use cross_format::{
+    BvhWalk, CrossFormatProbe, CrossFormatResult, cross_format, cross_format_markdown,
+    load_bvh_walks,
+};
 pub use identification::{
     ClosedSet, Confusion, OpenSet, OpenSetPoint, ProbeScores, closed_set, confusion, open_set_point,
 };
@@ -22,7 +27,7 @@ pub use probe_conditions::{
 pub use protocols::{
     Comparison, Configuration, CrossValidation, EvalOptions, MainSplitResult, OpenSetResult,
     PAPER_PPCA_LATENT_DIMS, Progress, Report, cross_validation_splits, dtw_baseline, evaluate,
-    main_split, our_configurations, paper_configurations,
+    main_split, our_configurations, paper_configurations, segment_configuration,
 };
 pub use rates::{McNemar, Proportion};
 pub use report::{PAPER_RESULTS, markdown, paper_table, write_report};

@@ -94,7 +94,16 @@ pub fn our_configurations() -> Vec<Configuration> {
         hmm("PCA 10 components", with(&|c| c.pca_components = Some(10))),
         hmm("PCA 20 components", with(&|c| c.pca_components = Some(20))),
         hmm("joint weighting", with(&|c| c.joint_weighting = true)),
+        hmm("segment directions", segment_configuration()),
     ]
+}
+
+/// Our default on the rig-independent segment layout.
+pub fn segment_configuration() -> TrainConfig {
+    TrainConfig {
+        features: crate::features::FeatureKind::Segments,
+        ..TrainConfig::default()
+    }
 }
 
 /// The DTW 1-NN baseline.

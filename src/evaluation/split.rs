@@ -4,7 +4,7 @@ use super::identification::ProbeScores;
 use super::manifest::Corpus;
 use crate::features::{FeatureLayout, extract_features};
 use crate::model::{SubjectModel, TrainConfig};
-use crate::recognition::{dtw_distance, score_gallery};
+use crate::recognition::{ScoreNormalisation, dtw_distance, score_walk};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -96,7 +96,9 @@ fn run_hmm(
     let mut decision = Vec::with_capacity(split.probes.len());
     for name in &split.probes {
         let walk = &corpus.walks[name];
-        let candidates = score_gallery(&refs, &walk.motion).map_err(|e| format!("{name}: {e}"))?;
+        let skeleton = &corpus.skeletons[&walk.subject];
+        let candidates = score_walk(&refs, skeleton, &walk.motion, ScoreNormalisation::Reference)
+            .map_err(|e| format!("{name}: {e}"))?;
         let table = |score: fn(&crate::recognition::Candidate) -> f64| ProbeScores {
             probe: name.clone(),
             truth: Some(walk.subject.clone()),

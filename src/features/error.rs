@@ -19,6 +19,20 @@ pub enum FeatureError {
     /// Nothing to fit a transform on.
     #[error("no frames to fit on")]
     NoFrames,
+    /// The skeleton has no bone playing a segment the layout needs.
+    #[error("the skeleton has no {segment} (a bone named {})", names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "))]
+    MissingSegment {
+        /// The segment in words (`left forearm`).
+        segment: String,
+        /// The names looked for, the ASF one first.
+        names: Vec<String>,
+    },
+    /// A segment's two ends are at one place in the rest pose, so it has no direction.
+    #[error("segment `{0}` has no length in the skeleton's rest pose")]
+    SegmentWithoutLength(String),
+    /// Features of this layout need the walk's skeleton, which was not given.
+    #[error("segment features need the walk's skeleton")]
+    NeedsSkeleton,
     /// A parameter out of range.
     #[error("invalid parameter: {0}")]
     InvalidParameter(String),

@@ -11,6 +11,9 @@ pub fn extract_features(
     motion: &Motion,
     layout: &FeatureLayout,
 ) -> Result<DMatrix<f64>, FeatureError> {
+    if layout.kind == super::layout::FeatureKind::Segments {
+        return Err(FeatureError::NeedsSkeleton);
+    }
     let mut columns = Vec::with_capacity(layout.len());
     let mut missing = Vec::new();
     for channel in &layout.channels {

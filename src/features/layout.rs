@@ -22,11 +22,62 @@ impl fmt::Display for Channel {
     }
 }
 
+/// What the feature columns are, and so how they are computed from a walk.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureKind {
+    /// Channels of the motion itself: the skeleton's joint angles (or plain data columns); a
+    /// model in this layout scores walks of the same skeleton layout only.
+    #[default]
+    JointAngles,
+    /// Directions of the body's segments from forward kinematics, the same for every rig
+    /// ([`segment_layout`](super::segment_layout)).
+    Segments,
+}
+
+impl FeatureKind {
+    /// Its name in options (`joint-angles`, `segments`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FeatureKind::JointAngles => "joint-angles",
+            FeatureKind::Segments => "segments",
+        }
+    }
+
+    /// Whether this is the default kind (so that it is left out of model files).
+    pub fn is_default(&self) -> bool {
+        *self == FeatureKind::default()
+    }
+}
+
+impl fmt::Display for FeatureKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FeatureKind {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<FeatureKind, String> {
+        match text.trim().replace('_', "-").to_ascii_lowercase().as_str() {
+            "joint-angles" | "angles" => Ok(FeatureKind::JointAngles),
+            "segments" => Ok(FeatureKind::Segments),
+            _ => Err(format!(
+                "unknown feature layout `{text}` (joint-angles or segments)"
+            )),
+        }
+    }
+}
+
 /// The ordered feature channels; two walks are comparable only when their layouts are equal.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct FeatureLayout {
     /// Columns in order.
     pub channels: Vec<Channel>,
+    /// What the columns are (joint angles when absent from a file).
+    #[serde(default, skip_serializing_if = "FeatureKind::is_default")]
+    pub kind: FeatureKind,
 }
 
 impl FeatureLayout {
@@ -50,7 +101,10 @@ impl FeatureLayout {
                     })
             })
             .collect();
-        FeatureLayout { channels }
+        FeatureLayout {
+            channels,
+            kind: FeatureKind::JointAngles,
+        }
     }
 
     /// `columns` plain data columns named `c0`, `c1`, … (for feature matrices from files).
@@ -62,6 +116,7 @@ impl FeatureLayout {
                     dof: None,
                 })
                 .collect(),
+            kind: FeatureKind::JointAngles,
         }
     }
 

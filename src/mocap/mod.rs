@@ -24,7 +24,7 @@ pub use asf::{parse_asf, parse_asf_str};
 pub use error::{ParseError, ParseErrorKind};
 pub use files::{MocapError, read_amc_file, read_asf_file, read_bvh_file, read_walk_file};
 pub use gzip::maybe_decompress;
-pub use joint_names::segment_bone;
+pub use joint_names::{segment_aliases, segment_bone};
 pub use kinematics::{Kinematics, Pose};
 pub use motion::{CMU_FRAME_RATE_HZ, Motion, MotionLayout, ReadWarning, SegmentChannels};
 pub use options::ReadOptions;

@@ -1,8 +1,9 @@
 //! The background walks shipped in the binary: one walk each of four CMU people the shipped
-//! protocols never enroll (02, 05, 06, 10), for judging at enrollment how broad a model is.
+//! protocols never enroll (02, 05, 06, 10), in the joint-angle and the segment layout, for judging
+//! at enrollment how broad a model is.
 
 use super::enrollment_checks::BackgroundWalk;
-use crate::features::{FeatureLayout, extract_features};
+use crate::features::{FeatureLayout, extract_features, segment_features, segment_layout};
 use crate::mocap::{ReadOptions, maybe_decompress, parse_amc, parse_asf};
 use std::sync::OnceLock;
 
@@ -30,17 +31,35 @@ const WALKS: [(&str, &[u8], &[u8]); 4] = [
     ),
 ];
 
-fn read(name: &str, asf: &[u8], amc: &[u8]) -> Option<BackgroundWalk> {
+/// The walk in both layouts: joint angles, then segment directions.
+fn read(name: &str, asf: &[u8], amc: &[u8]) -> Vec<BackgroundWalk> {
     let options = ReadOptions::default();
-    let skeleton = parse_asf(asf, &options).ok()?;
-    let motion = parse_amc(maybe_decompress(amc).ok()?, &skeleton, &options).ok()?;
-    let layout = FeatureLayout::joint_angles(&skeleton);
-    let raw = extract_features(&motion, &layout).ok()?;
-    Some(BackgroundWalk {
-        name: name.to_string(),
-        layout,
-        raw,
-    })
+    let Ok(skeleton) = parse_asf(asf, &options) else {
+        return Vec::new();
+    };
+    let Some(motion) = maybe_decompress(amc)
+        .ok()
+        .and_then(|text| parse_amc(text, &skeleton, &options).ok())
+    else {
+        return Vec::new();
+    };
+    let angles = FeatureLayout::joint_angles(&skeleton);
+    let mut walks = Vec::new();
+    if let Ok(raw) = extract_features(&motion, &angles) {
+        walks.push(BackgroundWalk {
+            name: name.to_string(),
+            layout: angles,
+            raw,
+        });
+    }
+    if let Ok(raw) = segment_features(&skeleton, &motion) {
+        walks.push(BackgroundWalk {
+            name: name.to_string(),
+            layout: segment_layout(),
+            raw,
+        });
+    }
+    walks
 }
 
 /// The shipped background walks, read once (at 120 Hz, CMU's rate).
@@ -49,7 +68,7 @@ pub fn shipped_background() -> &'static [BackgroundWalk] {
     BACKGROUND.get_or_init(|| {
         WALKS
             .iter()
-            .filter_map(|(name, asf, amc)| read(name, asf, amc))
+            .flat_map(|(name, asf, amc)| read(name, asf, amc))
             .collect()
     })
 }
@@ -61,11 +80,13 @@ mod tests {
     #[test]
     fn every_background_walk_reads() {
         let background = shipped_background();
-        assert_eq!(background.len(), WALKS.len());
-        assert!(
-            background
-                .iter()
-                .all(|w| w.layout.len() == 56 && w.raw.nrows() > 300)
-        );
+        assert_eq!(background.len(), 2 * WALKS.len());
+        assert!(background.iter().all(|w| w.raw.nrows() > 300));
+        let angles = background.iter().filter(|w| w.layout.len() == 56).count();
+        let segments = background
+            .iter()
+            .filter(|w| w.layout == segment_layout())
+            .count();
+        assert_eq!((angles, segments), (WALKS.len(), WALKS.len()));
     }
 }

@@ -1,7 +1,7 @@
 //! Training settings of a subject model: features, normalisation and the HMM fit, with the defaults
 //! that evaluation found best.
 
-use crate::features::Scaling;
+use crate::features::{FeatureKind, Scaling};
 use crate::hmm::{CovarianceKind, FitOptions, InitMethod, Topology};
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +44,11 @@ pub struct TrainConfig {
     /// (off for the paper's settings and in model files written before it existed).
     #[serde(default)]
     pub steady_walking: bool,
+    /// Feature layout: the skeleton's joint angles (scores walks of the same skeleton layout
+    /// only, and can generate), or segment directions (the same from any rig; cannot generate).
+    /// Default joint angles.
+    #[serde(default, skip_serializing_if = "FeatureKind::is_default")]
+    pub features: FeatureKind,
 }
 
 impl Default for TrainConfig {
@@ -63,6 +68,7 @@ impl Default for TrainConfig {
             pca_components: None,
             joint_weighting: false,
             steady_walking: true,
+            features: FeatureKind::JointAngles,
         }
     }
 }

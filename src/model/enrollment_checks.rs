@@ -7,7 +7,7 @@ use super::enrollment_plan::training_pieces;
 use super::error::ModelError;
 use super::subject_model::SubjectModel;
 use super::train::{TrainingWalk, fit_features};
-use crate::features::{FeatureLayout, extract_features};
+use crate::features::{FeatureLayout, walk_features};
 use nalgebra::DMatrix;
 
 /// A left-out walk scoring below this against a model of the subject's other walks is reported
@@ -61,9 +61,11 @@ pub fn leave_one_walk_out(
     let pieces = training_pieces(walks, report)?;
     let mut features: Vec<(usize, DMatrix<f64>)> = Vec::with_capacity(pieces.len());
     for (walk, motion) in &pieces {
-        let x = extract_features(motion, &model.layout).map_err(|source| ModelError::Features {
-            walk: walks[*walk].name.to_string(),
-            source,
+        let x = walk_features(walks[*walk].skeleton, motion, &model.layout).map_err(|source| {
+            ModelError::Features {
+                walk: walks[*walk].name.to_string(),
+                source,
+            }
         })?;
         features.push((*walk, x));
     }

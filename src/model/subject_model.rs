@@ -3,7 +3,7 @@
 use super::config::TrainConfig;
 use super::enrollment::EnrollmentReport;
 use super::error::ModelError;
-use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::features::{FeatureLayout, Normalisation, Projection, extract_features, walk_features};
 use crate::generation::{GaitStyle, GenerationInput};
 use crate::hmm::{FitReport, GaussianHmm};
 use crate::hmm::{
@@ -109,6 +109,19 @@ impl SubjectModel {
     /// Raw joint-angle features of `motion` in this model's layout.
     pub fn raw_features(&self, motion: &Motion) -> Result<DMatrix<f64>, ModelError> {
         extract_features(motion, &self.layout).map_err(|source| ModelError::Features {
+            walk: "probe".into(),
+            source,
+        })
+    }
+
+    /// Raw features of a walk captured on `skeleton` in this model's layout (segment layouts need
+    /// the skeleton; joint-angle layouts read the motion's channels).
+    pub fn walk_features(
+        &self,
+        skeleton: &Skeleton,
+        motion: &Motion,
+    ) -> Result<DMatrix<f64>, ModelError> {
+        walk_features(skeleton, motion, &self.layout).map_err(|source| ModelError::Features {
             walk: "probe".into(),
             source,
         })

@@ -4,11 +4,19 @@ use super::config::TrainConfig;
 use super::enrollment_plan::{plan_enrollment, training_pieces};
 use super::error::ModelError;
 use super::subject_model::{Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary};
-use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::features::{
+    FeatureKind, FeatureLayout, Normalisation, Projection, SegmentRig, segment_layout,
+    walk_features,
+};
 use crate::generation::{GaitStyle, StyleWalk};
 use crate::hmm::{CovarianceKind, fit_with_progress};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
+
+/// Why a model of segment features has no generation style.
+pub const SEGMENTS_CANNOT_GENERATE: &str = "it was trained on rig-independent segment directions, \
+     which do not determine joint angles; train a joint-angle model (`--features joint-angles`) \
+     of the same walks to generate";
 
 /// One training walk and the skeleton it was captured with.
 #[derive(Debug, Clone, Copy)]
@@ -21,9 +29,22 @@ pub struct TrainingWalk<'a> {
     pub motion: &'a Motion,
 }
 
-/// The joint-angle layout of the first walk, checked to be every walk's.
-fn training_layout(walks: &[TrainingWalk<'_>]) -> Result<FeatureLayout, ModelError> {
+/// The layout `kind` asks for: the segment layout, checked to be computable on every walk's
+/// skeleton, or the joint-angle layout of the first walk, checked to be every walk's.
+fn training_layout(
+    walks: &[TrainingWalk<'_>],
+    kind: FeatureKind,
+) -> Result<FeatureLayout, ModelError> {
     let first = walks.first().ok_or(ModelError::NoWalks)?;
+    if kind == FeatureKind::Segments {
+        for walk in walks {
+            SegmentRig::new(walk.skeleton, walk.motion).map_err(|source| ModelError::Features {
+                walk: walk.name.to_string(),
+                source,
+            })?;
+        }
+        return Ok(segment_layout());
+    }
     let layout = FeatureLayout::joint_angles(first.skeleton);
     for walk in walks {
         let own = FeatureLayout::joint_angles(walk.skeleton);
@@ -38,17 +59,20 @@ fn training_layout(walks: &[TrainingWalk<'_>]) -> Result<FeatureLayout, ModelErr
     Ok(layout)
 }
 
-/// Raw joint-angle features of every walk, all in the first walk's layout.
+/// Raw features of every walk in the layout `kind` asks for (joint angles: the first walk's).
 pub fn training_features(
     walks: &[TrainingWalk<'_>],
+    kind: FeatureKind,
 ) -> Result<(FeatureLayout, Vec<DMatrix<f64>>), ModelError> {
-    let layout = training_layout(walks)?;
+    let layout = training_layout(walks, kind)?;
     let features = walks
         .iter()
         .map(|walk| {
-            extract_features(walk.motion, &layout).map_err(|source| ModelError::Features {
-                walk: walk.name.to_string(),
-                source,
+            walk_features(walk.skeleton, walk.motion, &layout).map_err(|source| {
+                ModelError::Features {
+                    walk: walk.name.to_string(),
+                    source,
+                }
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -199,15 +223,17 @@ pub fn train_subject_with_progress(
     config: &TrainConfig,
     progress: &dyn Fn(f64),
 ) -> Result<SubjectModel, ModelError> {
-    let layout = training_layout(walks)?;
+    let layout = training_layout(walks, config.features)?;
     let enrollment = plan_enrollment(walks, config);
     let pieces = training_pieces(walks, &enrollment)?;
     let features = pieces
         .iter()
         .map(|(walk, motion)| {
-            extract_features(motion, &layout).map_err(|source| ModelError::Features {
-                walk: walks[*walk].name.to_string(),
-                source,
+            walk_features(walks[*walk].skeleton, motion, &layout).map_err(|source| {
+                ModelError::Features {
+                    walk: walks[*walk].name.to_string(),
+                    source,
+                }
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -228,7 +254,9 @@ pub fn train_subject_with_progress(
     })?;
     model.enrollment = Some(enrollment);
     progress(0.9);
-    let learnt = if model.projection.is_some() {
+    let learnt = if model.layout.kind == FeatureKind::Segments {
+        Err(SEGMENTS_CANNOT_GENERATE.to_string())
+    } else if model.projection.is_some() {
         Err("generation needs joint-angle features, not PCA components".to_string())
     } else {
         let style_walks: Vec<StyleWalk<'_>> = pieces

@@ -153,8 +153,8 @@ impl SubjectModel {
         Ok(())
     }
 
-    /// A kept rig is a tree in file order (parents first), finite, bounded, and has the model's
-    /// joint-angle channels.
+    /// A kept rig is a tree in file order (parents first), finite, bounded, and (for a
+    /// joint-angle model) has the model's channels.
     fn check_rig(&self, rig: &crate::mocap::Skeleton) -> Result<(), ModelError> {
         const MAX_BONES: usize = 1024;
         if rig.bones.len() > MAX_BONES {
@@ -186,7 +186,10 @@ impl SubjectModel {
                 return Err(bad("rig", format!("bone {index} is not a sound bone")));
             }
         }
-        if crate::features::FeatureLayout::joint_angles(rig) != self.layout {
+        let kind = self.layout.kind;
+        if kind == crate::features::FeatureKind::JointAngles
+            && crate::features::FeatureLayout::joint_angles(rig) != self.layout
+        {
             return Err(bad("rig", "its joint angles are not the model's channels"));
         }
         Ok(())

@@ -80,9 +80,7 @@ impl Cohort {
         static SHIPPED: OnceLock<Cohort> = OnceLock::new();
         SHIPPED.get_or_init(|| {
             Cohort::from_gzip(include_bytes!("../../data/cohort/cohort.bin.gz")).unwrap_or(Cohort {
-                layout: FeatureLayout {
-                    channels: Vec::new(),
-                },
+                layout: FeatureLayout::columns(0),
                 walks: Vec::new(),
             })
         })

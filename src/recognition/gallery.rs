@@ -6,12 +6,12 @@
 use super::compact::CompactModel;
 use super::identify::{Candidate, Identification, IdentifyOptions, decide, rank};
 use super::normalisation::{
-    RawScore, ScoreNormalisation, T_NORM_COHORT, normalise, shipped_ubm, ubm_ratio, z_norm,
+    RawScore, ScoreNormalisation, T_NORM_COHORT, normalise, shipped_ubms, ubm_ratio, z_norm,
 };
 use super::quality::Quality;
 use super::screen::{Probe, screen_scores};
-use crate::features::{FeatureLayout, extract_features};
-use crate::mocap::Motion;
+use crate::features::{FeatureLayout, extract_features, walk_features};
+use crate::mocap::{Motion, Skeleton};
 use crate::model::{ModelError, SubjectModel};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -20,14 +20,26 @@ use rayon::prelude::*;
 #[derive(Debug, Clone)]
 pub struct ProbeFeatures {
     motion: Motion,
+    skeleton: Option<Skeleton>,
     features: Vec<(FeatureLayout, Result<DMatrix<f64>, ModelError>)>,
 }
 
 impl ProbeFeatures {
-    /// The probe, before any feature is computed.
+    /// The probe, before any feature is computed; without its skeleton it has joint-angle
+    /// features only.
     pub fn new(motion: Motion) -> ProbeFeatures {
         ProbeFeatures {
             motion,
+            skeleton: None,
+            features: Vec::new(),
+        }
+    }
+
+    /// The probe captured on `skeleton`, which gives it features in every layout.
+    pub fn of_walk(skeleton: Skeleton, motion: Motion) -> ProbeFeatures {
+        ProbeFeatures {
+            motion,
+            skeleton: Some(skeleton),
             features: Vec::new(),
         }
     }
@@ -42,11 +54,14 @@ impl ProbeFeatures {
         let at = match self.features.iter().position(|(l, _)| l == layout) {
             Some(at) => at,
             None => {
-                let raw =
-                    extract_features(&self.motion, layout).map_err(|source| ModelError::Features {
-                        walk: "probe".into(),
-                        source,
-                    });
+                let raw = match &self.skeleton {
+                    Some(skeleton) => walk_features(skeleton, &self.motion, layout),
+                    None => extract_features(&self.motion, layout),
+                }
+                .map_err(|source| ModelError::Features {
+                    walk: "probe".into(),
+                    source,
+                });
                 self.features.push((layout.clone(), raw));
                 self.features.len() - 1
             }
@@ -158,14 +173,15 @@ fn screening_key(model: &CompactModel, reference: f64, normalisation: ScoreNorma
 }
 
 /// Scores `models` exactly, normalises and decides (match when the probe passed the quality gate
-/// and the best normalised score reaches the threshold), against the shipped background model.
+/// and the best normalised score reaches the threshold), against the shipped background model of
+/// each model's layout.
 pub fn finish(
     models: &[&SubjectModel],
     probe: &mut ProbeFeatures,
     quality: Quality,
     options: &IdentifyOptions,
 ) -> Result<Identification, ModelError> {
-    finish_with_background(models, probe, quality, options, shipped_ubm())
+    finish_with_backgrounds(models, probe, quality, options, &shipped_ubms())
 }
 
 /// [`finish`] against another background model (leave-person-out evaluation).
@@ -176,38 +192,55 @@ pub fn finish_with_background(
     options: &IdentifyOptions,
     background: Option<&SubjectModel>,
 ) -> Result<Identification, ModelError> {
+    finish_with_backgrounds(models, probe, quality, options, background.as_slice())
+}
+
+/// [`finish`] against the given background models (one per layout; a model whose layout none
+/// has falls back as [`normalise`] says).
+pub fn finish_with_backgrounds(
+    models: &[&SubjectModel],
+    probe: &mut ProbeFeatures,
+    quality: Quality,
+    options: &IdentifyOptions,
+    backgrounds: &[&SubjectModel],
+) -> Result<Identification, ModelError> {
     let candidates = if models.is_empty() {
         Vec::new()
     } else {
-        score_exactly(models, probe, options.normalisation, background)?
+        score_exactly(models, probe, options.normalisation, backgrounds)?
     };
     Ok(decide(candidates, quality, options))
 }
 
 /// Exact normalised scores of the probe under every model whose layout it has, best first;
-/// fails only if none can score it. `background` is the universal background model of
-/// [`ScoreNormalisation::Ubm`].
+/// fails only if none can score it. `backgrounds` are the universal background models of
+/// [`ScoreNormalisation::Ubm`], one per layout: each model is compared with the one of its own
+/// layout, so models of different layouts in one gallery are judged on the same footing.
 pub fn score_exactly(
     models: &[&SubjectModel],
     probe: &mut ProbeFeatures,
     normalisation: ScoreNormalisation,
-    background: Option<&SubjectModel>,
+    backgrounds: &[&SubjectModel],
 ) -> Result<Vec<Candidate>, ModelError> {
     for model in models {
         let _ = probe.raw(&model.layout);
     }
-    let ubm = match normalisation {
-        ScoreNormalisation::Ubm => background,
-        _ => None,
+    let ubms: Vec<&SubjectModel> = match normalisation {
+        ScoreNormalisation::Ubm => backgrounds
+            .iter()
+            .copied()
+            .filter(|ubm| models.iter().any(|m| m.layout == ubm.layout))
+            .collect(),
+        _ => Vec::new(),
     };
-    if let Some(ubm) = ubm {
-        let _ = probe.raw(&ubm.layout);
-    }
     let probe = &*probe;
-    let ubm_frames = ubm.and_then(|ubm| {
-        let raw = probe.computed(&ubm.layout)?.as_ref().ok()?;
-        Some((&ubm.layout, ubm.frame_log_likelihoods(raw).ok()?))
-    });
+    let ubm_frames: Vec<(&FeatureLayout, Vec<f64>)> = ubms
+        .iter()
+        .filter_map(|ubm| {
+            let raw = probe.computed(&ubm.layout)?.as_ref().ok()?;
+            Some((&ubm.layout, ubm.frame_log_likelihoods(raw).ok()?))
+        })
+        .collect();
     let scored: Vec<Result<(Candidate, RawScore, &SubjectModel), ModelError>> = models
         .par_iter()
         .map(|model| {
@@ -220,8 +253,8 @@ pub fn score_exactly(
             let count = frames.len().max(1) as f64;
             let log_likelihood: f64 = frames.iter().sum();
             let ubm = ubm_frames
-                .as_ref()
-                .filter(|(layout, _)| **layout == model.layout)
+                .iter()
+                .find(|(layout, _)| **layout == model.layout)
                 .and_then(|(_, ubm)| ubm_ratio(&frames, ubm, model.layout.len()));
             let reference = model.normalised_score(frames);
             Ok((

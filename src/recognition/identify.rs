@@ -8,7 +8,7 @@
 //! one is accepted when its score reaches the threshold.
 
 use super::gallery::{ProbeFeatures, finish, score_exactly};
-use super::normalisation::{ScoreNormalisation, shipped_ubm};
+use super::normalisation::{ScoreNormalisation, shipped_ubms};
 use super::quality::{Quality, QualityOptions, assess_quality};
 use crate::mocap::{Motion, Skeleton};
 use crate::model::{ModelError, SubjectModel};
@@ -130,7 +130,23 @@ pub fn score_gallery_with(
         gallery,
         &mut ProbeFeatures::new(motion.clone()),
         normalisation,
-        shipped_ubm(),
+        &shipped_ubms(),
+    )
+}
+
+/// Scores a walk captured on `skeleton` against every model whose layout it has (segment layouts
+/// included), normalised as asked; fails only if none can score it.
+pub fn score_walk(
+    gallery: &[&SubjectModel],
+    skeleton: &Skeleton,
+    motion: &Motion,
+    normalisation: ScoreNormalisation,
+) -> Result<Vec<Candidate>, ModelError> {
+    score_exactly(
+        gallery,
+        &mut ProbeFeatures::of_walk(skeleton.clone(), motion.clone()),
+        normalisation,
+        &shipped_ubms(),
     )
 }
 
@@ -144,7 +160,7 @@ pub fn identify(
     let quality = assess_quality(skeleton, motion, &options.quality);
     finish(
         gallery,
-        &mut ProbeFeatures::new(motion.clone()),
+        &mut ProbeFeatures::of_walk(skeleton.clone(), motion.clone()),
         quality,
         options,
     )
@@ -197,10 +213,15 @@ pub fn verify(
     options: &IdentifyOptions,
 ) -> Result<Verification, ModelError> {
     let quality = assess_quality(skeleton, motion, &options.quality);
-    let candidate = score_gallery_with(&[claimed], motion, options.normalisation)?
-        .into_iter()
-        .next()
-        .ok_or(ModelError::NoWalks)?;
+    let candidate = score_exactly(
+        &[claimed],
+        &mut ProbeFeatures::of_walk(skeleton.clone(), motion.clone()),
+        options.normalisation,
+        &shipped_ubms(),
+    )?
+    .into_iter()
+    .next()
+    .ok_or(ModelError::NoWalks)?;
     Ok(Verification {
         accepted: quality.passed && candidate.score >= options.threshold,
         candidate,

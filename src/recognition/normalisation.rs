@@ -263,17 +263,34 @@ pub fn calibrate(model: &mut SubjectModel) {
 /// compared with, as a deployment's enrolled people are never in it.
 pub fn shipped_ubm() -> Option<&'static SubjectModel> {
     static UBM: OnceLock<Option<SubjectModel>> = OnceLock::new();
-    UBM.get_or_init(|| {
-        use std::io::Read;
-        let gzip: &[u8] = include_bytes!("../../data/cohort/ubm.json.gz");
-        let mut text = String::new();
-        flate2::read::GzDecoder::new(gzip)
-            .take(64 << 20)
-            .read_to_string(&mut text)
-            .ok()?;
-        SubjectModel::from_json(&text).ok()
-    })
-    .as_ref()
+    UBM.get_or_init(|| read_ubm(include_bytes!("../../data/cohort/ubm.json.gz")))
+        .as_ref()
+}
+
+/// The background model of the rig-independent segment layout, trained on the same people's
+/// walks as [`shipped_ubm`] (`data/cohort/ubm_segments.json.gz`).
+pub fn shipped_segment_ubm() -> Option<&'static SubjectModel> {
+    static UBM: OnceLock<Option<SubjectModel>> = OnceLock::new();
+    UBM.get_or_init(|| read_ubm(include_bytes!("../../data/cohort/ubm_segments.json.gz")))
+        .as_ref()
+}
+
+/// Every shipped background model, one per layout.
+pub fn shipped_ubms() -> Vec<&'static SubjectModel> {
+    [shipped_ubm(), shipped_segment_ubm()]
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+fn read_ubm(gzip: &[u8]) -> Option<SubjectModel> {
+    use std::io::Read;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(gzip)
+        .take(64 << 20)
+        .read_to_string(&mut text)
+        .ok()?;
+    SubjectModel::from_json(&text).ok()
 }
 
 /// The median per-frame log-likelihood ratio of a model's frames against the background's, per

@@ -184,7 +184,7 @@ impl Service {
                 let mut budget = walks::Budget::new(&limits);
                 let walk = walks::read_any_walk(asf.as_deref(), &amc, &limits, &mut budget)?;
                 let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
-                let mut probe = ProbeFeatures::new(walk.motion);
+                let mut probe = ProbeFeatures::of_walk(walk.skeleton, walk.motion);
                 let shortlisted =
                     shortlist_gallery(&entries(&scan), &mut probe, keep, options.normalisation)
                         .map_err(model_error)?;

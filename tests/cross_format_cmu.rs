@@ -1,0 +1,192 @@
+//! Cross-format recognition on the shipped data: 07 enrolled from AMC is identified from the BVH
+//! conversions of its other walks and the other way round, the BVH and AMC of never-enrolled
+//! people are `unknown`, and a folder mixing AMC- and BVH-enrolled models (of both layouts)
+//! decides fairly.
+
+mod common;
+
+use gaitkeeper::features::FeatureKind;
+use gaitkeeper::mocap::{Motion, Skeleton};
+use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
+use gaitkeeper::recognition::{IdentifyOptions, identify};
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn segments() -> TrainConfig {
+    TrainConfig {
+        features: FeatureKind::Segments,
+        ..TrainConfig::default()
+    }
+}
+
+fn train_on(subject: &str, walks: &[(Skeleton, Motion)]) -> SubjectModel {
+    let names: Vec<String> = (0..walks.len()).map(|i| format!("{subject}_{i}")).collect();
+    let walks: Vec<TrainingWalk<'_>> = walks
+        .iter()
+        .zip(&names)
+        .map(|((skeleton, motion), name)| TrainingWalk {
+            name,
+            skeleton,
+            motion,
+        })
+        .collect();
+    train_subject(subject, &walks, &segments()).expect("training")
+}
+
+fn amc(subject: &str, trials: &[&str]) -> Vec<(Skeleton, Motion)> {
+    trials.iter().map(|t| common::motion(subject, t)).collect()
+}
+
+fn bvh(subject: &str, trials: &[&str]) -> Vec<(Skeleton, Motion)> {
+    trials
+        .iter()
+        .map(|t| {
+            let capture = common::bvh_capture(subject, t);
+            (capture.skeleton, capture.motion)
+        })
+        .collect()
+}
+
+/// Who the gallery says each walk is (`None`: unknown).
+fn decisions(gallery: &[SubjectModel], walks: &[(Skeleton, Motion)]) -> Vec<Option<String>> {
+    let refs: Vec<&SubjectModel> = gallery.iter().collect();
+    walks
+        .iter()
+        .map(|(skeleton, motion)| {
+            identify(&refs, skeleton, motion, &IdentifyOptions::default())
+                .expect("identify")
+                .subject
+        })
+        .collect()
+}
+
+const UNSEEN: [&str; 4] = ["04", "05", "06", "07"];
+const NEVER_ENROLLED: [(&str, &str); 4] = [("02", "01"), ("02", "02"), ("05", "01"), ("06", "01")];
+
+/// Reads walks of one person in one format.
+type Reader = fn(&str, &[&str]) -> Vec<(Skeleton, Motion)>;
+
+fn never_enrolled(format: Reader) -> Vec<(Skeleton, Motion)> {
+    NEVER_ENROLLED
+        .iter()
+        .flat_map(|(s, t)| format(s, &[t]))
+        .collect()
+}
+
+#[test]
+fn enrolled_in_one_format_identified_in_the_other() {
+    // The other people of the gallery are enrolled from AMC, as their walks have no BVH here.
+    let others: Vec<SubjectModel> = [
+        ("16", ["15", "16", "21"]),
+        ("35", ["01", "02", "05"]),
+        ("39", ["01", "02", "03"]),
+    ]
+    .iter()
+    .map(|(s, t)| train_on(s, &amc(s, t)))
+    .collect();
+    let seven = Some("07".to_string());
+    let formats: [(Reader, Reader); 2] = [(amc, bvh), (bvh, amc)];
+    for (from, to) in formats {
+        let mut gallery = vec![train_on("07", &from("07", &["01", "02", "03"]))];
+        gallery.extend(others.iter().cloned());
+        let genuine = decisions(&gallery, &to("07", &UNSEEN));
+        assert!(
+            genuine.iter().all(|d| *d == seven),
+            "07's walks: {genuine:?}"
+        );
+        let impostors = decisions(&gallery, &never_enrolled(to));
+        assert!(
+            impostors.iter().all(Option::is_none),
+            "never enrolled: {impostors:?}"
+        );
+    }
+}
+
+fn gaitkeeper(args: &[&std::ffi::OsStr]) -> Output {
+    let output = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
+
+fn identify_cli(models: &Path, walk: &Path, asf: Option<&Path>) -> serde_json::Value {
+    let mut args: Vec<&std::ffi::OsStr> = vec!["identify".as_ref(), "--models".as_ref()];
+    args.push(models.as_os_str());
+    if let Some(asf) = asf {
+        args.extend(["--asf".as_ref(), asf.as_os_str()]);
+    }
+    args.extend([walk.as_os_str(), "--json".as_ref()]);
+    serde_json::from_slice(&gaitkeeper(&args).stdout).unwrap()
+}
+
+#[test]
+fn a_folder_mixing_layouts_and_formats_decides_fairly() {
+    let dir = std::env::temp_dir().join(format!("gaitkeeper-mixed-{}", std::process::id()));
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    // 07 from its BVH on the segment layout; 16 and 35 from AMC on their joint angles.
+    let mut args: Vec<std::ffi::OsString> = vec!["train".into()];
+    for trial in ["01", "02", "03"] {
+        args.push(common::bvh_path("07", trial).into());
+    }
+    args.extend(["--layout".into(), "segments".into(), "--out".into()]);
+    args.push(models.join("07.json").into());
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    gaitkeeper(&refs);
+    for (subject, trials) in [("16", ["15", "16", "21"]), ("35", ["01", "02", "05"])] {
+        let mut args: Vec<std::ffi::OsString> = vec!["train".into(), "--asf".into()];
+        args.push(common::asf_path(subject).into());
+        for trial in trials {
+            args.push(common::amc_path(subject, trial).into());
+        }
+        args.push("--out".into());
+        args.push(models.join(format!("{subject}.json")).into());
+        let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        gaitkeeper(&refs);
+    }
+    let model: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(models.join("07.json")).unwrap()).unwrap();
+    assert_eq!(model["layout"]["kind"], "segments");
+
+    for trial in UNSEEN {
+        let walk = common::amc_path("07", trial);
+        let result = identify_cli(&models, &walk, Some(&common::asf_path("07")));
+        assert_eq!(result["subject"], "07", "07_{trial} (AMC): {result}");
+        let result = identify_cli(&models, &common::bvh_path("07", trial), None);
+        assert_eq!(result["subject"], "07", "07_{trial} (BVH): {result}");
+    }
+    for (subject, trial) in [("16", "22"), ("16", "31"), ("35", "07"), ("35", "08")] {
+        let walk = common::amc_path(subject, trial);
+        let result = identify_cli(&models, &walk, Some(&common::asf_path(subject)));
+        assert_eq!(result["subject"], subject, "{subject}_{trial}: {result}");
+    }
+    for (subject, trial) in NEVER_ENROLLED {
+        let walk = common::amc_path(subject, trial);
+        let result = identify_cli(&models, &walk, Some(&common::asf_path(subject)));
+        assert_eq!(
+            result["decision"], "unknown",
+            "{subject}_{trial} (AMC): {result}"
+        );
+        let result = identify_cli(&models, &common::bvh_path(subject, trial), None);
+        assert_eq!(
+            result["decision"], "unknown",
+            "{subject}_{trial} (BVH): {result}"
+        );
+    }
+
+    // A model of segment directions cannot generate joint angles, and says so.
+    let output = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .args(["generate".as_ref(), models.join("07.json").as_os_str()])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("segment directions"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
