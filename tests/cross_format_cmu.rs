@@ -6,6 +6,7 @@
 mod common;
 
 use gaitkeeper::features::FeatureKind;
+use gaitkeeper::mocap::bvh::parse_bvh_str;
 use gaitkeeper::mocap::{Motion, Skeleton};
 use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
 use gaitkeeper::recognition::{IdentifyOptions, identify};
@@ -180,13 +181,49 @@ fn a_folder_mixing_layouts_and_formats_decides_fairly() {
         );
     }
 
-    // A model of segment directions cannot generate joint angles, and says so.
-    let output = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
-        .args(["generate".as_ref(), models.join("07.json").as_os_str()])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("segment directions"), "{stderr}");
+    // Generation uses the joint-angle model kept beside, on the enrolled person's own rig.
+    let output = gaitkeeper(&[
+        "generate".as_ref(),
+        models.join("07.json").as_os_str(),
+        "--cycles".as_ref(),
+        "2".as_ref(),
+        "--format".as_ref(),
+        "bvh".as_ref(),
+    ]);
+    let generated = parse_bvh_str(&String::from_utf8(output.stdout).unwrap()).unwrap();
+    let rig = common::bvh_capture("07", "01").skeleton;
+    let names: Vec<&str> = generated.joints[1..]
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect();
+    let own: Vec<&str> = rig.bones.iter().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, own);
+    assert!(generated.frames > 150, "{} frames", generated.frames);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn one_model_from_walks_of_both_formats() {
+    // Segment directions do not care which rig captured a walk: 07 enrolled from one AMC and two
+    // BVH walks is identified from either format.
+    let mut walks = amc("07", &["01"]);
+    walks.extend(bvh("07", &["02", "03"]));
+    let model = train_on("07", &walks);
+    let gallery = [model];
+    let mut probes = amc("07", &["04", "06"]);
+    probes.extend(bvh("07", &["05", "07"]));
+    let found = decisions(&gallery, &probes);
+    assert!(
+        found.iter().all(|d| d.as_deref() == Some("07")),
+        "{found:?}"
+    );
+    let impostors = decisions(&gallery, &never_enrolled(bvh));
+    assert!(impostors.iter().all(Option::is_none), "{impostors:?}");
+    // No joint-angle model spans two skeletons, so it cannot generate, and says why.
+    assert!(gallery[0].generator.is_none());
+    let Err(error) = gallery[0].generation_input(&walks[0].0) else {
+        panic!("a model of two skeletons generated");
+    };
+    let error = error.to_string();
+    assert!(error.contains("segment directions"), "{error}");
 }

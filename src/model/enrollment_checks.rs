@@ -7,7 +7,7 @@ use super::enrollment_plan::training_pieces;
 use super::error::ModelError;
 use super::subject_model::SubjectModel;
 use super::train::{TrainingWalk, fit_features};
-use crate::features::{FeatureLayout, walk_features};
+use crate::features::{FeatureKind, FeatureLayout, walk_features};
 use nalgebra::DMatrix;
 
 /// A left-out walk scoring below this against a model of the subject's other walks is reported
@@ -21,6 +21,19 @@ pub const MISMATCH_BELOW: f64 = -2.5;
 /// background medians of −14.6 to −27.4, and so does 09's model of the forward walking of
 /// `09_12` (−15.6); 09's model of the whole capture (forward, backward and sideways) gives −2.5.
 pub const BROAD_ABOVE: f64 = -6.0;
+
+/// [`BROAD_ABOVE`] for models of segment directions, whose scores spread less per channel: the
+/// same straight-walk models give the background medians of −3.0 to −14.2 (−3.0 also for 09's
+/// steady walking), 09's model of the whole capture −0.25.
+pub const BROAD_ABOVE_SEGMENTS: f64 = -1.5;
+
+/// The broad-model threshold of a layout.
+pub fn broad_above(kind: FeatureKind) -> f64 {
+    match kind {
+        FeatureKind::JointAngles => BROAD_ABOVE,
+        FeatureKind::Segments => BROAD_ABOVE_SEGMENTS,
+    }
+}
 
 /// Another person's walk, as raw joint-angle features, for judging how broad a model is.
 #[derive(Debug, Clone)]
@@ -164,11 +177,12 @@ fn broad_model(
     let Some(score) = background_score(model, background)? else {
         return Ok(None);
     };
-    Ok((score > BROAD_ABOVE).then(|| EnrollmentWarning {
+    let above = broad_above(model.layout.kind);
+    Ok((score > above).then(|| EnrollmentWarning {
         code: WarningCode::BroadModel,
         message: format!(
             "the model is broad: other people's walks score {score:.1} against it (median of {} \
-             background walks; models of steady walking give them below {BROAD_ABOVE}), so it \
+             background walks; models of steady walking give them below {above}), so it \
              may attract other people's walks; enroll from steady forward walking",
             background
                 .iter()

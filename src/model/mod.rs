@@ -19,8 +19,8 @@ pub use enrollment::{
     WarningCode,
 };
 pub use enrollment_checks::{
-    BROAD_ABOVE, BackgroundWalk, MISMATCH_BELOW, background_score, check_enrollment,
-    leave_one_walk_out,
+    BROAD_ABOVE, BROAD_ABOVE_SEGMENTS, BackgroundWalk, MISMATCH_BELOW, background_score,
+    broad_above, check_enrollment, leave_one_walk_out,
 };
 pub use enrollment_plan::{
     MIN_STEADY_SAMPLE_S, MIN_STEADY_TOTAL_S, dropped_summary, plan_enrollment,

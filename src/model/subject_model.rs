@@ -70,6 +70,10 @@ pub struct SubjectModel {
     /// for subjects enrolled from AMC (generation then takes their ASF).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rig: Option<Skeleton>,
+    /// For a model of segment directions, which do not determine joint angles: a joint-angle
+    /// model of the same walks, which generation uses; `None` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<Box<SubjectModel>>,
     /// What enrollment modelled of each sample and what it found; `None` for models trained on
     /// plain feature matrices or written before enrollment reports existed.
     #[serde(default)]
@@ -226,11 +230,15 @@ impl SubjectModel {
         self.score_features(&self.raw_features(motion)?)
     }
 
-    /// Everything a generator needs, for this subject's skeleton.
+    /// Everything a generator needs, for this subject's skeleton (from the joint-angle model
+    /// kept beside a model of segment directions).
     pub fn generation_input<'a>(
         &'a self,
         skeleton: &'a Skeleton,
     ) -> Result<GenerationInput<'a>, ModelError> {
+        if let Some(generator) = &self.generator {
+            return generator.generation_input(skeleton);
+        }
         let style = self.style.as_ref().ok_or_else(|| {
             ModelError::Invalid(format!(
                 "the model of `{}` cannot generate walks: {}",

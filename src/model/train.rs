@@ -13,10 +13,15 @@ use crate::hmm::{CovarianceKind, fit_with_progress};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
 
-/// Why a model of segment features has no generation style.
+/// Why a model of segment directions cannot generate when no joint-angle model could be kept
+/// beside it (its walks are on different skeletons).
 pub const SEGMENTS_CANNOT_GENERATE: &str = "it was trained on rig-independent segment directions, \
-     which do not determine joint angles; train a joint-angle model (`--features joint-angles`) \
-     of the same walks to generate";
+     which do not determine joint angles, and no joint-angle model of its walks could be trained \
+     beside it to generate from";
+
+/// Why a model of segment directions has no style of its own.
+const GENERATION_BESIDE: &str = "segment directions do not determine joint angles: generation \
+     uses the joint-angle model kept beside it";
 
 /// One training walk and the skeleton it was captured with.
 #[derive(Debug, Clone, Copy)]
@@ -191,6 +196,7 @@ pub(super) fn fit_features(
         style: None,
         style_error: Some("trained on plain feature matrices".into()),
         rig: None,
+        generator: None,
         enrollment: None,
         cohort: None,
     };
@@ -280,6 +286,25 @@ pub fn train_subject_with_progress(
         Ok(style) => (Some(style), None),
         Err(reason) => (None, Some(reason)),
     };
+    if model.layout.kind == FeatureKind::Segments {
+        // Generation needs joint angles: a model of them on the same walks, kept beside.
+        let angles = TrainConfig {
+            features: FeatureKind::JointAngles,
+            ..config.clone()
+        };
+        match train_subject(subject, walks, &angles) {
+            Ok(generator) if generator.style.is_some() => {
+                model.generator = Some(Box::new(generator));
+                model.style_error = Some(GENERATION_BESIDE.to_string());
+            }
+            Ok(generator) => {
+                model.style_error = generator.style_error;
+            }
+            Err(error) => {
+                model.style_error = Some(format!("{SEGMENTS_CANNOT_GENERATE} ({error})"));
+            }
+        }
+    }
     // What is stored must pass the checks every model read back will face.
     model.validate()?;
     progress(1.0);

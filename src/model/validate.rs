@@ -150,7 +150,34 @@ impl SubjectModel {
         if let Some(rig) = &self.rig {
             self.check_rig(rig)?;
         }
+        if let Some(generator) = &self.generator {
+            self.check_generator(generator)?;
+        }
         Ok(())
+    }
+
+    /// A kept generation model belongs to a model of segment directions, is a sound joint-angle
+    /// model of the same subject, and keeps no generator of its own.
+    fn check_generator(&self, generator: &SubjectModel) -> Result<(), ModelError> {
+        use crate::features::FeatureKind;
+        if self.layout.kind != FeatureKind::Segments {
+            return Err(bad(
+                "generator",
+                "only models of segment directions keep one",
+            ));
+        }
+        if generator.layout.kind != FeatureKind::JointAngles
+            || generator.generator.is_some()
+            || generator.subject != self.subject
+        {
+            return Err(bad(
+                "generator",
+                "must be a joint-angle model of the same subject without a generator",
+            ));
+        }
+        generator
+            .validate()
+            .map_err(|e| bad("generator", e.to_string()))
     }
 
     /// A kept rig is a tree in file order (parents first), finite, bounded, and (for a
