@@ -131,12 +131,14 @@ fn a_folder_mixing_layouts_and_formats_decides_fairly() {
     let dir = std::env::temp_dir().join(format!("gaitkeeper-mixed-{}", std::process::id()));
     let models = dir.join("models");
     std::fs::create_dir_all(&models).unwrap();
-    // 07 from its BVH on the segment layout; 16 and 35 from AMC on their joint angles.
+    // 07 from its BVH on the segment layout; 16 and 35 from AMC on their joint angles (the
+    // default for AMC).
     let mut args: Vec<std::ffi::OsString> = vec!["train".into()];
     for trial in ["01", "02", "03"] {
         args.push(common::bvh_path("07", trial).into());
     }
-    args.extend(["--layout".into(), "segments".into(), "--out".into()]);
+    // No `--layout`: a model of BVH walks only is of segment directions by default.
+    args.push("--out".into());
     args.push(models.join("07.json").into());
     let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
     gaitkeeper(&refs);

@@ -69,10 +69,11 @@ pub struct TrainArgs {
     #[arg(long)]
     joint_weighting: bool,
     /// Feature layout: joint-angles (the skeleton's own dof angles; scores walks of the same
-    /// skeleton layout, and generates) or segments (directions of the body's segments, the same
-    /// from any rig: AMC and BVH walks score against each other; cannot generate).
-    #[arg(long, default_value = "joint-angles", conflicts_with = "features")]
-    layout: FeatureKind,
+    /// skeleton layout) or segments (directions of the body's segments, the same from any rig:
+    /// AMC and BVH walks score against each other). Default: segments when every walk is BVH
+    /// (its rig is whichever tool wrote it), else joint-angles.
+    #[arg(long, conflicts_with = "features")]
+    layout: Option<FeatureKind>,
     /// Train on whole walks, turns, stops and other steps included (default: the steady forward
     /// walking of each walk only).
     #[arg(long)]
@@ -99,7 +100,7 @@ impl TrainArgs {
             pca_components: self.pca,
             joint_weighting: self.joint_weighting,
             steady_walking: !self.whole_walks,
-            features: self.layout,
+            features: self.layout.unwrap_or_default(),
             ..TrainConfig::default()
         }
     }
@@ -140,9 +141,18 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 motion,
             })
             .collect();
+        let all_bvh = read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh);
+        let config = TrainConfig {
+            features: args.layout.unwrap_or(if all_bvh {
+                FeatureKind::Segments
+            } else {
+                FeatureKind::JointAngles
+            }),
+            ..config
+        };
         let mut model = train_subject(&subject, &walks, &config)?;
         // A subject enrolled from BVH keeps the rig, so that their generated walks use it.
-        if read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh) {
+        if all_bvh {
             model.rig = Some(read[0].0.clone());
         }
         check_enrollment(&mut model, &walks, shipped_background())?;
