@@ -36,7 +36,7 @@ fn an_amc_walk_and_its_bvh_conversion_give_the_same_features() {
             .zip(&means)
             .map(|(c, m)| format!("{c} {m:.2}"))
             .collect();
-        eprintln!("{subject}_{trial}: {}", report.join(", "));
+        eprintln!("{subject}_{trial}: worst {worst:.5}; {}", report.join(", "));
         assert!(
             worst < TOLERANCE,
             "{subject}_{trial}: worst channel {worst:.2}"
@@ -44,8 +44,8 @@ fn an_amc_walk_and_its_bvh_conversion_give_the_same_features() {
     }
 }
 
-/// Largest mean difference of a channel between a walk's AMC and BVH features.
-const TOLERANCE: f64 = 3.0;
+/// Largest mean difference of a channel between a walk's AMC and BVH features (degree-equivalents).
+const TOLERANCE: f64 = 0.05;
 
 #[test]
 fn joint_angle_features_of_the_two_formats_are_not_comparable() {

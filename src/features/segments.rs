@@ -48,12 +48,6 @@ const SEGMENTS: &[SegmentSpec] = &[
         components: &[1],
     },
     SegmentSpec {
-        name: "trunk",
-        from: MidStart("lfemur", "rfemur"),
-        to: Start("lowerneck"),
-        components: ALL,
-    },
-    SegmentSpec {
         name: "shoulders",
         from: Start("rhumerus"),
         to: Start("lhumerus"),
@@ -133,6 +127,13 @@ const SEGMENTS: &[SegmentSpec] = &[
     },
 ];
 
+/// The rest pose's up runs from between the hips to the base of the neck. That line is no
+/// feature: where a rig puts the base of the neck depends on how it divides the spine (Hahne's
+/// conversions fold the ASF's thorax away, moving it by the thorax's length), whereas every
+/// segment of the layout runs between joints that all rigs place alike.
+const UP_FROM: Landmark = MidStart("lfemur", "rfemur");
+const UP_TO: Landmark = Start("lowerneck");
+
 /// Names of the direction components.
 const COMPONENTS: [&str; 3] = ["lateral", "up", "forward"];
 
@@ -162,7 +163,7 @@ fn describe(segment: &str) -> &'static str {
     }
 }
 
-/// The segment-direction layout (43 channels), the same for every rig.
+/// The segment-direction layout (40 channels), the same for every rig.
 pub fn segment_layout() -> FeatureLayout {
     let channels = SEGMENTS
         .iter()
@@ -222,8 +223,7 @@ impl SegmentRig {
                 return Err(FeatureError::SegmentWithoutLength(segment.name.to_string()));
             }
         }
-        let (from, to) = ends[1];
-        let up = snap_to_axis(place(&rest, to) - place(&rest, from));
+        let up = snap_to_axis(place(&rest, joints(UP_TO)?) - place(&rest, joints(UP_FROM)?));
         Ok(SegmentRig {
             kinematics,
             ends,
@@ -292,11 +292,11 @@ mod tests {
     #[test]
     fn the_layout_names_every_component_once() {
         let layout = segment_layout();
-        assert_eq!(layout.len(), 43);
+        assert_eq!(layout.len(), 40);
         let mut names: Vec<String> = layout.channels.iter().map(|c| c.bone.clone()).collect();
         names.sort();
         names.dedup();
-        assert_eq!(names.len(), 43);
+        assert_eq!(names.len(), 40);
         assert_eq!(layout.kind, FeatureKind::Segments);
     }
 
