@@ -23,8 +23,8 @@ pub const MISMATCH_BELOW: f64 = -2.5;
 pub const BROAD_ABOVE: f64 = -6.0;
 
 /// [`BROAD_ABOVE`] for models of segment directions, whose scores spread less per channel: the
-/// same straight-walk models give the background medians of −3.0 to −14.2 (−3.0 also for 09's
-/// steady walking), 09's model of the whole capture −0.25.
+/// same straight-walk models give the background medians of −3.2 to −13.9 (−3.1 for 09's steady
+/// walking), 09's model of the whole capture −0.32.
 pub const BROAD_ABOVE_SEGMENTS: f64 = -1.5;
 
 /// The broad-model threshold of a layout.
