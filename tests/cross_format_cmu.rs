@@ -183,6 +183,30 @@ fn a_folder_mixing_layouts_and_formats_decides_fairly() {
         );
     }
 
+    // `score` of a walk and of its conversion under the segment model: the same likelihood.
+    let model_07 = models.join("07.json");
+    let scored = |extra: &[&std::ffi::OsStr]| -> f64 {
+        let mut args: Vec<&std::ffi::OsStr> = vec!["score".as_ref(), "--json".as_ref()];
+        args.extend(extra);
+        let rows: serde_json::Value = serde_json::from_slice(&gaitkeeper(&args).stdout).unwrap();
+        rows[0]["log_likelihood"].as_f64().unwrap()
+    };
+    let asf = common::asf_path("07");
+    let from_amc = scored(&[
+        "--asf".as_ref(),
+        asf.as_os_str(),
+        model_07.as_os_str(),
+        common::amc_path("07", "05").as_os_str(),
+    ]);
+    let from_bvh = scored(&[
+        model_07.as_os_str(),
+        common::bvh_path("07", "05").as_os_str(),
+    ]);
+    assert!(
+        (from_amc - from_bvh).abs() < 1e-3 * from_amc.abs(),
+        "{from_amc} vs {from_bvh}"
+    );
+
     // Generation uses the joint-angle model kept beside, on the enrolled person's own rig.
     let output = gaitkeeper(&[
         "generate".as_ref(),

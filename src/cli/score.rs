@@ -11,12 +11,12 @@ use std::path::{Path, PathBuf};
 /// Arguments of `score`.
 #[derive(Debug, Args)]
 pub struct ScoreArgs {
-    /// Model files written by `train`, then (without `--features`) the walk to score (AMC, plain or
-    /// gzip): `score A.json B.json --asf S.asf WALK.amc`.
+    /// Model files written by `train`, then (without `--features`) the walk to score (AMC or BVH,
+    /// plain or gzip): `score A.json B.json --asf S.asf WALK.amc`, `score A.json WALK.bvh`.
     #[arg(required = true, value_name = "MODEL.json... WALK.amc")]
     inputs: Vec<PathBuf>,
-    /// The walk's ASF skeleton.
-    #[arg(long, required_unless_present = "features")]
+    /// The walk's ASF skeleton (for an AMC walk; a BVH walk carries its own).
+    #[arg(long)]
     asf: Option<PathBuf>,
     /// A plain feature matrix instead of a walk (CSV, one frame per row, no header).
     #[arg(long)]
@@ -83,10 +83,12 @@ pub fn run(args: &ScoreArgs) -> Result<()> {
     } else {
         let walk = walk.context("give the walk to score")?;
         let skeleton = args.read.maybe_skeleton(args.asf.as_deref())?;
-        let (_, motion, _) = args.read.walk(walk, skeleton.as_ref())?;
+        let (walk_skeleton, motion, _) = args.read.walk(walk, skeleton.as_ref())?;
         for (model, model_path) in models.iter().zip(model_paths) {
+            // Each model in its own layout: segment directions come from the walk's skeleton.
             let score = model
-                .score(&motion)
+                .walk_features(&walk_skeleton, &motion)
+                .and_then(|raw| model.score_features(&raw))
                 .with_context(|| format!("{}", model_path.display()))?;
             rows.push(row(model, model_path, 0, score));
         }
