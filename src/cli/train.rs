@@ -4,7 +4,7 @@ use super::features_csv::read_sequences;
 use super::input::ReadArgs;
 use anyhow::{Context, Result, ensure};
 use clap::Args;
-use gaitkeeper::features::{FeatureLayout, Scaling};
+use gaitkeeper::features::{FeatureKind, FeatureLayout, Scaling};
 use gaitkeeper::hmm::{CovarianceKind, InitMethod, Topology};
 use gaitkeeper::mocap::WalkFormat;
 use gaitkeeper::model::{
@@ -68,6 +68,12 @@ pub struct TrainArgs {
     /// Weigh each joint angle by its spread over the training walks (diag or spherical only).
     #[arg(long)]
     joint_weighting: bool,
+    /// Feature layout: joint-angles (the skeleton's own dof angles; scores walks of the same
+    /// skeleton layout) or segments (directions of the body's segments, the same from any rig:
+    /// AMC and BVH walks score against each other). Default: segments when every walk is BVH
+    /// (its rig is whichever tool wrote it), else joint-angles.
+    #[arg(long, conflicts_with = "features")]
+    layout: Option<FeatureKind>,
     /// Train on whole walks, turns, stops and other steps included (default: the steady forward
     /// walking of each walk only).
     #[arg(long)]
@@ -94,6 +100,7 @@ impl TrainArgs {
             pca_components: self.pca,
             joint_weighting: self.joint_weighting,
             steady_walking: !self.whole_walks,
+            features: self.layout.unwrap_or_default(),
             ..TrainConfig::default()
         }
     }
@@ -134,9 +141,18 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 motion,
             })
             .collect();
+        let all_bvh = read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh);
+        let config = TrainConfig {
+            features: args.layout.unwrap_or(if all_bvh {
+                FeatureKind::Segments
+            } else {
+                FeatureKind::JointAngles
+            }),
+            ..config
+        };
         let mut model = train_subject(&subject, &walks, &config)?;
         // A subject enrolled from BVH keeps the rig, so that their generated walks use it.
-        if read.iter().all(|(_, _, format)| *format == WalkFormat::Bvh) {
+        if all_bvh {
             model.rig = Some(read[0].0.clone());
         }
         check_enrollment(&mut model, &walks, shipped_background())?;

@@ -3,7 +3,7 @@
 use super::config::TrainConfig;
 use super::enrollment::EnrollmentReport;
 use super::error::ModelError;
-use crate::features::{FeatureLayout, Normalisation, Projection, extract_features};
+use crate::features::{FeatureLayout, Normalisation, Projection, extract_features, walk_features};
 use crate::generation::{GaitStyle, GenerationInput};
 use crate::hmm::{FitReport, GaussianHmm};
 use crate::hmm::{
@@ -70,6 +70,10 @@ pub struct SubjectModel {
     /// for subjects enrolled from AMC (generation then takes their ASF).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rig: Option<Skeleton>,
+    /// For a model of segment directions, which do not determine joint angles: a joint-angle
+    /// model of the same walks, which generation uses; `None` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<Box<SubjectModel>>,
     /// What enrollment modelled of each sample and what it found; `None` for models trained on
     /// plain feature matrices or written before enrollment reports existed.
     #[serde(default)]
@@ -109,6 +113,19 @@ impl SubjectModel {
     /// Raw joint-angle features of `motion` in this model's layout.
     pub fn raw_features(&self, motion: &Motion) -> Result<DMatrix<f64>, ModelError> {
         extract_features(motion, &self.layout).map_err(|source| ModelError::Features {
+            walk: "probe".into(),
+            source,
+        })
+    }
+
+    /// Raw features of a walk captured on `skeleton` in this model's layout (segment layouts need
+    /// the skeleton; joint-angle layouts read the motion's channels).
+    pub fn walk_features(
+        &self,
+        skeleton: &Skeleton,
+        motion: &Motion,
+    ) -> Result<DMatrix<f64>, ModelError> {
+        walk_features(skeleton, motion, &self.layout).map_err(|source| ModelError::Features {
             walk: "probe".into(),
             source,
         })
@@ -213,11 +230,15 @@ impl SubjectModel {
         self.score_features(&self.raw_features(motion)?)
     }
 
-    /// Everything a generator needs, for this subject's skeleton.
+    /// Everything a generator needs, for this subject's skeleton (from the joint-angle model
+    /// kept beside a model of segment directions).
     pub fn generation_input<'a>(
         &'a self,
         skeleton: &'a Skeleton,
     ) -> Result<GenerationInput<'a>, ModelError> {
+        if let Some(generator) = &self.generator {
+            return generator.generation_input(skeleton);
+        }
         let style = self.style.as_ref().ok_or_else(|| {
             ModelError::Invalid(format!(
                 "the model of `{}` cannot generate walks: {}",
