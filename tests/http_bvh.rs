@@ -229,6 +229,37 @@ async fn a_subject_enrolled_from_bvh_is_identified_and_walks_on_its_rig() {
         let answer = identify(&http, &server, bvh(ss, tt)).await;
         assert_eq!(answer["decision"], "unknown", "{ss}_{tt}: {answer}");
     }
+    // The model is on segment directions, so the same person's AMC walks are recognised too.
+    for (ss, tt, expected) in [
+        ("07", "04", Some("b07")),
+        ("07", "07", Some("b07")),
+        ("02", "01", None),
+    ] {
+        let answer: Value = http
+            .post(server.url("/v1/identify"))
+            .bearer_auth(ADMIN_KEY)
+            .multipart(walk_form(
+                Some(asf(ss)),
+                vec![(format!("{ss}_{tt}.amc.gz"), amc(ss, tt))],
+            ))
+            .send()
+            .await
+            .expect("identify")
+            .json()
+            .await
+            .expect("json");
+        let decision = if expected.is_some() {
+            "match"
+        } else {
+            "unknown"
+        };
+        assert_eq!(answer["decision"], decision, "{ss}_{tt} (AMC): {answer}");
+        assert_eq!(
+            answer["subject_id"].as_str(),
+            expected,
+            "{ss}_{tt} (AMC): {answer}"
+        );
+    }
 
     // Generated walks are on the subject's own rig.
     let generated = http

@@ -5,6 +5,7 @@ use super::error::ServiceError;
 use super::time::{now_ms, random_hex};
 use super::walks;
 use super::{Principal, Scope, Service};
+use crate::features::FeatureKind;
 use crate::model::{
     MODEL_FORMAT_VERSION, TrainConfig, TrainingWalk, check_enrollment, shipped_background,
     train_subject_with_progress,
@@ -66,9 +67,10 @@ impl JobState {
 /// The pipeline identifier stored with every version: crate version, model format, HMM settings.
 pub fn pipeline_id(config: &TrainConfig) -> String {
     format!(
-        "gaitkeeper/{}; model-format/{}; features/joint-angles; hmm/{}-states {:?} {:?}; restarts/{}; seed/{}",
+        "gaitkeeper/{}; model-format/{}; features/{}; hmm/{}-states {:?} {:?}; restarts/{}; seed/{}",
         env!("CARGO_PKG_VERSION"),
         MODEL_FORMAT_VERSION,
+        config.features.name(),
         config.n_states,
         config.covariance,
         config.topology,
@@ -251,7 +253,18 @@ impl Service {
             return Err(TrainOutcome::LeaseLost);
         }
         let limits = self.config().walks.clone();
-        let config = self.config().train.clone();
+        // A subject enrolled from BVH walks (stored without an ASF) is modelled on segment
+        // directions, as `gaitkeeper train` does, so walks of any rig are scored against it.
+        let bvh_only = blobs.iter().all(|blob| blob.skeleton_asf.is_empty());
+        let config = TrainConfig {
+            features: if bvh_only {
+                FeatureKind::Segments
+            } else {
+                self.config().train.features
+            },
+            ..self.config().train.clone()
+        };
+        let trained_with = config.clone();
         let subject_id = job.subject_id.clone();
         let sample_ids: Vec<String> = blobs.iter().map(|b| b.id.clone()).collect();
         // Training reports into an atomic; a task writes it to the store a few times a second.
@@ -301,7 +314,7 @@ impl Service {
                     train_subject_with_progress(&subject_id, &training, &config, &progress)
                         .map_err(invalid)?;
                 // A subject enrolled from BVH keeps the rig, so that their generated walks use it.
-                if blobs[0].skeleton_asf.is_empty() {
+                if bvh_only {
                     model.rig = Some(walks_read[0].1.skeleton.clone());
                 }
                 check_enrollment(&mut model, &training, shipped_background()).map_err(invalid)?;
@@ -313,7 +326,7 @@ impl Service {
         reporter.abort();
         let trained = trained??;
         let _writes = self.registry_writes.lock().await;
-        let pipeline = pipeline_id(&self.config().train);
+        let pipeline = pipeline_id(&trained_with);
         let row = ModelRow {
             subject_id: job.subject_id.clone(),
             version: 0,
