@@ -1,91 +1,254 @@
 //! Identification against large galleries, in process: `cargo bench --bench gallery_scale`.
 //!
 //! Four real models (07, 16, 35, 39 from three walks each) and synthetic subjects around them
-//! (`support::member`) make galleries of 1,000, 10,000 and 100,000 subjects
-//! (`GK_GALLERY_SIZES=1000,10000` overrides). For each: time to build the compact models, their
-//! memory, and the latency of identifying a 410-frame walk (39_04): screening every compact model,
-//! then exact scoring of the shortlist. The exhaustive exact ranking is computed once per gallery
-//! to check that the shortlist finds the same top candidates.
+//! (`support::member`) make galleries of 1,000 to 1,000,000 subjects (`GK_GALLERY_SIZES`
+//! overrides; each gallery is the first N members of the largest). Eight real probes: a walk of
+//! each enrolled subject that no model was trained on, and walks of four people never enrolled.
+//! For each size: time to build the compact models, their bytes per model, the process's resident
+//! memory with them, and the latency of identify under the default normalisation (the pipeline
+//! the service runs: features, prescreen, HMM screen, exact scoring of the shortlist, decision),
+//! p50/p99 over every probe's runs. Every probe is also scored exactly under every model of the
+//! largest gallery (computed once, kept in `target/gallery_scale/`, re-checked on a sample at
+//! load), and the answer is compared with that exhaustive ranking: the prescreen's recall (probes
+//! whose exhaustive top 5 are all inside what it passes on), the worst prescreen rank of an
+//! exhaustive top-5 model, and whether the top 5 (subjects and scores) and the decision are the
+//! exhaustive ones for every probe.
 
 #[path = "support/mod.rs"]
 mod support;
 
+use gaitkeeper::mocap::{Motion, Skeleton};
 use gaitkeeper::model::SubjectModel;
-use gaitkeeper::recognition::{CompactModel, Layouts, Probe, score_gallery, shortlist};
+use gaitkeeper::recognition::{
+    CompactModel, Decision, GalleryEntry, IdentifyOptions, Layouts, PrescreenPolicy, ProbeFeatures,
+    SampledProbe, assess_quality, finish, prescreen_medians, shipped_ubm, shortlist_gallery,
+    ubm_ratio,
+};
+use rayon::prelude::*;
+use std::path::PathBuf;
 use std::time::Instant;
 
 const TOP_K: usize = 5;
-const SHORTLIST: usize = TOP_K + 16;
+const PROBES: [(&str, &str); 8] = [
+    ("07", "04"),
+    ("16", "22"),
+    ("35", "07"),
+    ("39", "04"),
+    ("02", "01"),
+    ("05", "01"),
+    ("06", "01"),
+    ("10", "04"),
+];
+
+struct TestProbe {
+    name: String,
+    skeleton: Skeleton,
+    motion: Motion,
+    /// Exact normalised score under every member of the largest gallery.
+    exact: Vec<f64>,
+}
 
 fn main() {
-    let sizes = support::sizes("GK_GALLERY_SIZES", &[1_000, 10_000, 100_000]);
+    let sizes = support::sizes("GK_GALLERY_SIZES", &[1_000, 10_000, 100_000, 1_000_000]);
+    let largest = sizes.iter().copied().max().unwrap_or(0);
     let real = support::real_models();
+    let options = IdentifyOptions::default();
+    let probes: Vec<TestProbe> = PROBES
+        .iter()
+        .map(|(subject, trial)| {
+            let (skeleton, motion) = support::load(subject, trial);
+            let name = format!("{subject}_{trial}");
+            let exact = exhaustive(&real, &name, &motion, largest);
+            TestProbe {
+                name,
+                skeleton,
+                motion,
+                exact,
+            }
+        })
+        .collect();
     let layouts = Layouts::default();
-    let (_, probe_motion) = support::load("39", "04");
     println!(
-        "| subjects | build s | compact MiB | process RSS MiB | identify p50 ms | p99 ms | screen p50 ms | exact p50 ms | same top-{TOP_K} as exhaustive |"
+        "| subjects | build s | bytes/model | RSS MiB | identify p50 ms | p99 ms | prescreen keeps | prescreen recall | worst rank of a top-5 | same top-{TOP_K} and decision |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for &size in &sizes {
         let build = Instant::now();
         let compact: Vec<CompactModel> = (0..size)
+            .into_par_iter()
             .map(|i| {
                 let model = support::member(&real, i);
                 CompactModel::from_model(&model, layouts.intern(&model.layout)).expect("diagonal")
             })
             .collect();
         let build_s = build.elapsed().as_secs_f64();
-        let compact_mib =
-            compact.iter().map(|c| c.memory_bytes()).sum::<usize>() as f64 / 1048576.0;
+        let bytes = compact.iter().map(|c| c.memory_bytes()).sum::<usize>() / size.max(1);
         let rss = support::rss_mib();
-        let refs: Vec<&CompactModel> = compact.iter().collect();
-        let runs = if size >= 100_000 { 20 } else { 50 };
-        let (mut total, mut screen, mut exact) = (Vec::new(), Vec::new(), Vec::new());
-        let mut ranked = Vec::new();
-        for _ in 0..runs {
-            let t0 = Instant::now();
-            let raw = real[0].raw_features(&probe_motion).expect("features");
-            let (best, unscreened) = shortlist(&refs, &Probe::new(&raw), SHORTLIST);
-            assert!(unscreened.is_empty());
-            let t1 = Instant::now();
-            let models: Vec<SubjectModel> = best
-                .iter()
-                .map(|s| support::member(&real, s.index))
-                .collect();
-            let model_refs: Vec<&SubjectModel> = models.iter().collect();
-            ranked = score_gallery(&model_refs, &probe_motion).expect("score");
-            ranked.truncate(TOP_K);
-            let t2 = Instant::now();
-            screen.push((t1 - t0).as_secs_f64() * 1e3);
-            exact.push((t2 - t1).as_secs_f64() * 1e3);
-            total.push((t2 - t0).as_secs_f64() * 1e3);
-        }
-        let mut exhaustive: Vec<(f64, String)> = Vec::new();
-        for start in (0..size).step_by(4096) {
-            let models: Vec<SubjectModel> = (start..(start + 4096).min(size))
-                .map(|i| support::member(&real, i))
-                .collect();
-            let model_refs: Vec<&SubjectModel> = models.iter().collect();
-            for c in score_gallery(&model_refs, &probe_motion).expect("score") {
-                exhaustive.push((c.score, c.subject));
+        let entries: Vec<GalleryEntry<'_>> = compact.iter().map(GalleryEntry::Compact).collect();
+        let runs = match size {
+            s if s >= 1_000_000 => 5,
+            s if s >= 100_000 => 10,
+            _ => 25,
+        };
+        let mut times = Vec::new();
+        let mut all_same = true;
+        for probe in &probes {
+            let truth = top(&probe.exact[..size], TOP_K);
+            for _ in 0..runs {
+                let t0 = Instant::now();
+                let quality = assess_quality(&probe.skeleton, &probe.motion, &options.quality);
+                let mut features = ProbeFeatures::new(probe.motion.clone());
+                let kept = shortlist_gallery(
+                    &entries,
+                    &mut features,
+                    TOP_K + gaitkeeper::recognition::SHORTLIST_EXTRA,
+                    options.normalisation,
+                )
+                .expect("shortlist");
+                let models: Vec<SubjectModel> =
+                    kept.iter().map(|&i| support::member(&real, i)).collect();
+                let refs: Vec<&SubjectModel> = models.iter().collect();
+                let answer = finish(&refs, &mut features, quality, &options).expect("finish");
+                times.push(t0.elapsed().as_secs_f64() * 1e3);
+                let subjects: Vec<String> = truth.iter().map(|&i| subject_of(&real, i)).collect();
+                let same_top = answer.candidates.len() == truth.len()
+                    && answer
+                        .candidates
+                        .iter()
+                        .zip(&truth)
+                        .zip(&subjects)
+                        .all(|((c, &i), s)| c.subject == *s && c.score == probe.exact[i]);
+                let expected =
+                    if answer.quality.passed && probe.exact[truth[0]] >= options.threshold {
+                        Decision::Match
+                    } else {
+                        Decision::Unknown
+                    };
+                if !(same_top && answer.decision == expected) {
+                    all_same = false;
+                    eprintln!(
+                        "{} at {size}: got {:?} {:?}, exhaustive {:?} {:?}",
+                        probe.name,
+                        answer.decision,
+                        answer
+                            .candidates
+                            .iter()
+                            .map(|c| &c.subject)
+                            .collect::<Vec<_>>(),
+                        expected,
+                        subjects
+                    );
+                }
             }
-            exhaustive.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            exhaustive.truncate(TOP_K);
         }
-        let same = ranked
-            .iter()
-            .map(|c| (c.score, c.subject.clone()))
-            .eq(exhaustive.iter().cloned());
-        for v in [&mut total, &mut screen, &mut exact] {
-            v.sort_by(f64::total_cmp);
-        }
+        let (keeps, recall, worst) = prescreen_recall(&compact, &probes, size);
+        times.sort_by(f64::total_cmp);
         println!(
-            "| {size} | {build_s:.2} | {compact_mib:.0} | {rss:.0} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
-            support::percentile(&total, 0.5),
-            support::percentile(&total, 0.99),
-            support::percentile(&screen, 0.5),
-            support::percentile(&exact, 0.5),
-            if same { "yes" } else { "NO" }
+            "| {size} | {build_s:.1} | {bytes} | {rss:.0} | {:.1} | {:.1} | {} | {} | {} | {} |",
+            support::percentile(&times, 0.5),
+            support::percentile(&times, 0.99),
+            keeps.map_or("none".to_string(), |k| k.to_string()),
+            recall,
+            worst,
+            if all_same { "yes" } else { "NO" }
         );
     }
+}
+
+/// The prescreen's shortlist size at `size` (`None` where it does not run), the fraction of
+/// probes whose exhaustive top 5 it holds, and the worst prescreen rank (1-based) of an exhaustive
+/// top-5 model over the probes.
+fn prescreen_recall(
+    compact: &[CompactModel],
+    probes: &[TestProbe],
+    size: usize,
+) -> (Option<usize>, String, usize) {
+    let refs: Vec<&CompactModel> = compact.iter().collect();
+    let ubm = shipped_ubm().expect("background");
+    let keep = PrescreenPolicy::default().keep(size);
+    let (mut held, mut worst) = (0, 0);
+    for probe in probes {
+        let raw = ubm.raw_features(&probe.motion).expect("features");
+        let background = ubm.frame_log_likelihoods(&raw).expect("background");
+        let sampled = SampledProbe::new(&raw, Some(&background)).expect("sampled");
+        let keys: Vec<f64> = prescreen_medians(&refs, &sampled)
+            .into_iter()
+            .zip(&refs)
+            .map(|(m, c)| m.map_or(f64::NEG_INFINITY, |m| f64::from(m) / c.dims() as f64))
+            .collect();
+        let truth = top(&probe.exact[..size], TOP_K);
+        let rank = truth
+            .iter()
+            .map(|&i| 1 + keys.iter().filter(|&&k| k > keys[i]).count())
+            .max()
+            .unwrap_or(0);
+        worst = worst.max(rank);
+        if rank <= keep.unwrap_or(size) {
+            held += 1;
+        }
+    }
+    (keep, format!("{held}/{}", probes.len()), worst)
+}
+
+/// Indices of the `n` highest scores, best first (ties by index).
+fn top(scores: &[f64], n: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    let cmp = |a: &usize, b: &usize| scores[*b].total_cmp(&scores[*a]).then(a.cmp(b));
+    if order.len() > n {
+        order.select_nth_unstable_by(n - 1, cmp);
+        order.truncate(n);
+    }
+    order.sort_by(cmp);
+    order
+}
+
+fn subject_of(real: &[SubjectModel], index: usize) -> String {
+    if index < real.len() {
+        real[index].subject.clone()
+    } else {
+        support::member(real, index).subject
+    }
+}
+
+/// The exact normalised score (the default, the ratio against the background model) of a probe
+/// under members `0..size`: from the cache when it holds them (after re-checking 64 of them),
+/// else computed and cached.
+fn exhaustive(real: &[SubjectModel], name: &str, motion: &Motion, size: usize) -> Vec<f64> {
+    let ubm = shipped_ubm().expect("background");
+    let raw = ubm.raw_features(motion).expect("features");
+    let background = ubm.frame_log_likelihoods(&raw).expect("background");
+    let score = |i: usize| -> f64 {
+        let model = support::member(real, i);
+        assert!(model.layout == ubm.layout);
+        let frames = model.probe_log_likelihoods(&raw).expect("score");
+        ubm_ratio(&frames, &background, model.layout.len()).expect("ratio")
+    };
+    let path = cache_dir().join(format!("exhaustive-{name}.f64"));
+    if let Ok(bytes) = std::fs::read(&path) {
+        let cached: Vec<f64> = bytes
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        if cached.len() >= size {
+            let step = (size / 64).max(1);
+            for i in (0..size).step_by(step) {
+                assert_eq!(cached[i], score(i), "stale cache {}", path.display());
+            }
+            return cached[..size].to_vec();
+        }
+    }
+    let started = Instant::now();
+    let scores: Vec<f64> = (0..size).into_par_iter().map(score).collect();
+    eprintln!(
+        "exhaustive exact scoring of {name} under {size} models: {:.0} s",
+        started.elapsed().as_secs_f64()
+    );
+    std::fs::create_dir_all(cache_dir()).expect("cache dir");
+    let bytes: Vec<u8> = scores.iter().flat_map(|s| s.to_le_bytes()).collect();
+    std::fs::write(&path, bytes).expect("cache");
+    scores
+}
+
+fn cache_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/gallery_scale")
 }

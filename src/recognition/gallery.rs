@@ -1,13 +1,16 @@
 //! The one identification pipeline, for the CLI and the service alike: the probe's features are
-//! computed once per layout; [`shortlist_gallery`] screens the compact models and keeps the best
+//! computed once per layout; [`shortlist_gallery`] prescreens a large gallery's compact models on
+//! a few frames ([`super::prescreen`]), screens the best of them with the HMM and keeps the best
 //! few (with every model that has no compact form); [`finish`] scores those exactly, normalises
-//! the scores and decides. Exact scores, ranking and decision are those of scoring every model.
+//! the scores and decides. Exact scores, ranking and decision are those of scoring every model
+//! whenever the stages' shortlists hold the exact top candidates (measured by `gallery_scale`).
 
 use super::compact::CompactModel;
 use super::identify::{Candidate, Identification, IdentifyOptions, decide, rank};
 use super::normalisation::{
     RawScore, ScoreNormalisation, T_NORM_COHORT, normalise, shipped_ubm, ubm_ratio, z_norm,
 };
+use super::prescreen::{PrescreenPolicy, SampledProbe, prescreen_medians};
 use super::quality::Quality;
 use super::screen::{Probe, screen_scores};
 use crate::features::{FeatureLayout, extract_features};
@@ -77,11 +80,32 @@ pub const SHORTLIST_EXTRA: usize = T_NORM_COHORT;
 /// The gallery entries to score exactly, as indices into `entries`: the `keep` best compact
 /// entries by their screened score under `normalisation`, plus every entry without a compact form
 /// or that screening could not score. Fails only when no entry could take the probe at all.
+/// Under [`ScoreNormalisation::Ubm`] the prescreen measures frames against the shipped
+/// background model.
 pub fn shortlist_gallery(
     entries: &[GalleryEntry<'_>],
     probe: &mut ProbeFeatures,
     keep: usize,
     normalisation: ScoreNormalisation,
+) -> Result<Vec<usize>, ModelError> {
+    shortlist_gallery_with(
+        entries,
+        probe,
+        keep,
+        normalisation,
+        shipped_ubm(),
+        &PrescreenPolicy::default(),
+    )
+}
+
+/// [`shortlist_gallery`] against another background model, prescreening as `prescreen` says.
+pub fn shortlist_gallery_with(
+    entries: &[GalleryEntry<'_>],
+    probe: &mut ProbeFeatures,
+    keep: usize,
+    normalisation: ScoreNormalisation,
+    background: Option<&SubjectModel>,
+    prescreen: &PrescreenPolicy,
 ) -> Result<Vec<usize>, ModelError> {
     let mut exact = Vec::new();
     let mut groups: Vec<(&FeatureLayout, Vec<usize>)> = Vec::new();
@@ -110,14 +134,27 @@ pub fn shortlist_gallery(
                 continue;
             }
         };
-        let screen_probe = Probe::new(raw);
-        let compact: Vec<&CompactModel> = members
+        let ubm_frames = background
+            .filter(|ubm| normalisation == ScoreNormalisation::Ubm && ubm.layout == *layout)
+            .and_then(|ubm| ubm.frame_log_likelihoods(raw).ok());
+        let screen_probe = ubm_frames
+            .as_deref()
+            .and_then(|frames| Probe::with_background(raw, frames))
+            .unwrap_or_else(|| Probe::new(raw));
+        let mut compact: Vec<&CompactModel> = members
             .iter()
             .filter_map(|&i| match entries[i] {
                 GalleryEntry::Compact(compact) => Some(compact),
                 GalleryEntry::Exact(_) => None,
             })
             .collect();
+        let mut members = members;
+        if let Some(passed_on) = prescreen.keep(compact.len())
+            && let Some(sampled) = SampledProbe::new(raw, ubm_frames.as_deref())
+        {
+            (members, compact) =
+                prescreened(&members, &compact, &sampled, passed_on, normalisation);
+        }
         for ((&index, model), score) in members
             .iter()
             .zip(&compact)
@@ -144,9 +181,44 @@ pub fn shortlist_gallery(
     Ok(exact)
 }
 
+/// The `keep` best of `members` (with their compact models) by the prescreen, plus those it
+/// could not score, for the HMM screen to take or pass on.
+fn prescreened<'m>(
+    members: &[usize],
+    compact: &[&'m CompactModel],
+    probe: &SampledProbe,
+    keep: usize,
+    normalisation: ScoreNormalisation,
+) -> (Vec<usize>, Vec<&'m CompactModel>) {
+    let medians = prescreen_medians(compact, probe);
+    let mut scored: Vec<(f64, usize)> = Vec::with_capacity(medians.len());
+    let mut unscored = Vec::new();
+    for (at, (model, median)) in compact.iter().zip(medians).enumerate() {
+        match median {
+            Some(median) => {
+                let reference = (f64::from(median) - model.reference()) / model.dims() as f64;
+                scored.push((screening_key(model, reference, normalisation), at));
+            }
+            None => unscored.push(at),
+        }
+    }
+    let order = |a: &(f64, usize), b: &(f64, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    if scored.len() > keep && keep > 0 {
+        scored.select_nth_unstable_by(keep - 1, order);
+    }
+    scored.truncate(keep);
+    let mut kept: Vec<usize> = scored.into_iter().map(|(_, at)| at).collect();
+    kept.extend(unscored);
+    kept.sort_unstable();
+    (
+        kept.iter().map(|&at| members[at]).collect(),
+        kept.iter().map(|&at| compact[at]).collect(),
+    )
+}
+
 /// What the shortlist is ordered by: the screened reference score, Z-normalised for Z-norm and
-/// ZT-norm; for the background ratio, the raw median (the background's share is the same for
-/// every model).
+/// ZT-norm; for the background ratio, the median of the ratios when screening had the background's
+/// frames, else the raw median (the background's share is about the same for every model).
 fn screening_key(model: &CompactModel, reference: f64, normalisation: ScoreNormalisation) -> f64 {
     match normalisation {
         ScoreNormalisation::ZNorm | ScoreNormalisation::ZtNorm => {

@@ -6,6 +6,7 @@ mod dtw;
 mod gallery;
 mod identify;
 mod normalisation;
+mod prescreen;
 mod probe_rate;
 mod quality;
 mod screen;
@@ -15,7 +16,7 @@ pub use compact::{CompactError, CompactModel, Layouts, MAX_COMPACT_STATES};
 pub use dtw::dtw_distance;
 pub use gallery::{
     GalleryEntry, ProbeFeatures, SHORTLIST_EXTRA, finish, finish_with_background, score_exactly,
-    shortlist_gallery,
+    shortlist_gallery, shortlist_gallery_with,
 };
 pub use identify::{
     Candidate, DEFAULT_THRESHOLD, Decision, Identification, IdentifyOptions, REFERENCE_THRESHOLD,
@@ -25,6 +26,7 @@ pub use normalisation::{
     RawScore, ScoreNormalisation, T_NORM_COHORT, calibrate, cohort_scores, cohort_stats, normalise,
     reference_score, shipped_ubm, stats_of, ubm_ratio, z_norm,
 };
+pub use prescreen::{PrescreenPolicy, SAMPLED_FRAMES, SampledProbe, prescreen_medians};
 pub use probe_rate::{gallery_rate_hz, probe_at_rate};
 pub use quality::{Quality, QualityOptions, assess_quality};
 pub use screen::{Probe, Screened, screen_scores, shortlist};

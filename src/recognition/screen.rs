@@ -28,13 +28,15 @@ const TINY: f64 = 1e-300;
 const EXP_FLOOR: f64 = -690.0;
 
 /// A probe walk's raw features for screening: channel-major `f32`, frames padded to a multiple
-/// of [`FRAMES_PER_BLOCK`].
+/// of [`FRAMES_PER_BLOCK`]; optionally what each frame is measured against.
 #[derive(Debug, Clone)]
 pub struct Probe {
     frames: usize,
     padded: usize,
     dims: usize,
     data: Vec<f32>,
+    /// The background model's log-likelihood of each frame, or empty.
+    background: Vec<f64>,
 }
 
 impl Probe {
@@ -53,7 +55,20 @@ impl Probe {
             padded,
             dims,
             data,
+            background: Vec::new(),
         }
+    }
+
+    /// From raw features and the background model's log-likelihood of each frame: the screened
+    /// median is then that of the per-frame ratios against the background, as the exact ratio
+    /// ([`super::normalisation::ubm_ratio`]) takes it. `None` when the lengths differ.
+    pub fn with_background(raw: &DMatrix<f64>, background: &[f64]) -> Option<Probe> {
+        if background.len() != raw.nrows() {
+            return None;
+        }
+        let mut probe = Probe::new(raw);
+        probe.background = background.to_vec();
+        Some(probe)
     }
 
     /// Frames of the walk.
@@ -67,7 +82,8 @@ impl Probe {
 pub struct Screened {
     /// Index into the screened slice.
     pub index: usize,
-    /// Approximate normalised score: within about 1e-4 of the exact one where the model fits, at
+    /// Approximate normalised score (the median taken over the ratios against the background,
+    /// for a probe that has one): within about 1e-4 of the exact one where the model fits, at
     /// most 0.5 % of the score lower anywhere (a model that fits terribly may screen higher).
     pub score: f64,
 }
@@ -275,6 +291,9 @@ fn group_scores<const K: usize, const FMA: bool>(
     for (g, score) in scores.iter_mut().enumerate() {
         let at = g * probe.padded;
         let conditionals = &mut scratch.conditionals[at..at + probe.frames];
+        for (c, u) in conditionals.iter_mut().zip(&probe.background) {
+            *c -= u;
+        }
         let middle = (probe.frames - 1) / 2;
         let (_, median, _) = conditionals.select_nth_unstable_by(middle, f64::total_cmp);
         if median.is_finite() {
