@@ -136,8 +136,9 @@ fn compact_bytes_round_trip_and_reject_damage() {
     bad[0] = b'X';
     assert!(CompactModel::from_bytes(&bad, &layouts).is_err());
     let mut nan = bytes.clone();
-    let at = nan.len() - 4;
-    nan[at..].copy_from_slice(&f32::NAN.to_le_bytes());
+    // The slab's last value (after it, one value per channel for frozen channels).
+    let at = nan.len() - 4 - 4 * compact.dims();
+    nan[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     assert!(CompactModel::from_bytes(&nan, &layouts).is_err());
 }
 

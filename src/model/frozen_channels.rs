@@ -27,7 +27,7 @@ pub fn frozen_channels(raw: &DMatrix<f64>) -> Vec<usize> {
 impl SubjectModel {
     /// Whether the model saw channel `c` move in training (its scale is above the floor that
     /// near-constant channels get).
-    fn moves(&self, c: usize) -> bool {
+    pub(crate) fn moves(&self, c: usize) -> bool {
         self.normalisation
             .scale
             .get(c)

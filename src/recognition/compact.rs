@@ -17,12 +17,14 @@ use std::sync::{Arc, Mutex};
 /// Most states a compact model handles (the screening kernels are unrolled per state count).
 pub const MAX_COMPACT_STATES: usize = 8;
 
-/// Bytes written since models carry cohort statistics; [`MAGIC_V1`] bytes (without them) still read.
-const MAGIC: &[u8; 4] = b"GKC2";
+/// Bytes written since models carry where frozen channels are scored; [`MAGIC_V2`] bytes (without
+/// that) and [`MAGIC_V1`] bytes (without cohort statistics either) still read.
+const MAGIC: &[u8; 4] = b"GKC3";
+const MAGIC_V2: &[u8; 4] = b"GKC2";
 const MAGIC_V1: &[u8; 4] = b"GKC1";
 
 /// A subject model reduced to what scoring needs, in `f32`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct CompactModel {
     layout: Arc<FeatureLayout>,
     states: usize,
@@ -33,6 +35,24 @@ pub struct CompactModel {
     /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
     /// start (states) | transitions (states × states, row = from)`.
     slab: Box<[f32]>,
+    /// Per channel, the raw value a channel frozen in the probe is scored at, as
+    /// [`SubjectModel::thaw`] does: the model's mean pose where it saw the channel move, NaN where
+    /// the probe's own value is kept. Empty for bytes written before (frozen channels keep theirs).
+    frozen_at: Box<[f32]>,
+}
+
+impl PartialEq for CompactModel {
+    /// Equal values (NaN where frozen channels keep the probe's value equals NaN).
+    fn eq(&self, other: &CompactModel) -> bool {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        self.layout == other.layout
+            && self.states == other.states
+            && self.dims == other.dims
+            && self.reference == other.reference
+            && self.cohort == other.cohort
+            && self.slab == other.slab
+            && bits(&self.frozen_at) == bits(&other.frozen_at)
+    }
 }
 
 /// Shared feature layouts: models with equal layouts hold one copy, and bytes are parsed once.
@@ -117,6 +137,15 @@ impl CompactModel {
         if slab.iter().any(|v| !v.is_finite()) {
             return None;
         }
+        let frozen_at = (0..dims)
+            .map(|d| {
+                if model.moves(d) {
+                    centre[d] as f32
+                } else {
+                    f32::NAN
+                }
+            })
+            .collect();
         Some(CompactModel {
             layout,
             states,
@@ -124,6 +153,7 @@ impl CompactModel {
             reference: model.calibration.reference,
             cohort: model.cohort.as_ref().map(|c| (c.mean, c.sd)),
             slab: slab.into_boxed_slice(),
+            frozen_at,
         })
     }
 
@@ -184,13 +214,41 @@ impl CompactModel {
         &self.slab[2 * self.states * self.dims + 2 * self.states..]
     }
 
+    /// The per-state constants with the probe's frozen channels (channel, value) scored where
+    /// the exact model scores them: for each channel the model saw move, the state's term at the
+    /// probe's value is added back and its term at the model's mean pose taken off, so the
+    /// emission kernels, which sum every channel at the probe's value, agree with the thawed probe.
+    pub(super) fn constants_thawed(&self, frozen: &[(usize, f32)]) -> [f32; MAX_COMPACT_STATES] {
+        let mut out = [0.0f32; MAX_COMPACT_STATES];
+        out[..self.states].copy_from_slice(self.constants());
+        let (means, halves) = (self.means(), self.half_precisions());
+        for &(d, x) in frozen {
+            let Some(&at) = self.frozen_at.get(d) else {
+                continue;
+            };
+            if at.is_nan() {
+                continue;
+            }
+            for (k, constant) in out[..self.states].iter_mut().enumerate() {
+                let (m, h) = (
+                    f64::from(means[k * self.dims + d]),
+                    f64::from(halves[k * self.dims + d]),
+                );
+                let shift = h * ((f64::from(x) - m).powi(2) - (f64::from(at) - m).powi(2));
+                *constant = (f64::from(*constant) + shift) as f32;
+            }
+        }
+        out
+    }
+
     /// Bytes in memory, slab and header.
     pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.slab.len() * 4
+        std::mem::size_of::<Self>() + (self.slab.len() + self.frozen_at.len()) * 4
     }
 
     /// The storable form: magic, state and channel counts, reference, cohort mean and spread (NaN
-    /// without statistics), the layout as JSON (length first), then the slab; little endian.
+    /// without statistics), the layout as JSON (length first), the slab, then where frozen
+    /// channels are scored (one value per channel, NaN for the probe's own); little endian.
     pub fn to_bytes(&self) -> Vec<u8> {
         let layout = serde_json::to_vec(&*self.layout).unwrap_or_default();
         let mut out = Vec::with_capacity(24 + layout.len() + self.slab.len() * 4);
@@ -204,6 +262,14 @@ impl CompactModel {
         out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
         out.extend_from_slice(&layout);
         for value in self.slab.iter() {
+            out.extend_from_slice(&value.to_le_bytes());
+        }
+        let frozen_at: Box<[f32]> = if self.frozen_at.len() == self.dims {
+            self.frozen_at.clone()
+        } else {
+            vec![f32::NAN; self.dims].into()
+        };
+        for value in frozen_at.iter() {
             out.extend_from_slice(&value.to_le_bytes());
         }
         out
@@ -224,9 +290,10 @@ impl CompactModel {
                 .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
                 .ok_or_else(|| fail("truncated header"))
         };
-        let with_cohort = match bytes.get(..4) {
-            Some(magic) if magic == MAGIC => true,
-            Some(magic) if magic == MAGIC_V1 => false,
+        let (with_cohort, with_frozen) = match bytes.get(..4) {
+            Some(magic) if magic == MAGIC => (true, true),
+            Some(magic) if magic == MAGIC_V2 => (true, false),
+            Some(magic) if magic == MAGIC_V1 => (false, false),
             _ => return Err(fail("missing header")),
         };
         let (states, dims) = (word(4)? as usize, word(8)? as usize);
@@ -257,14 +324,23 @@ impl CompactModel {
             return Err(fail("state or channel count out of range"));
         }
         let body = &bytes[body_at..];
-        if body.len() != Self::slab_len(states, dims) * 4 {
+        let slab_bytes = Self::slab_len(states, dims) * 4;
+        let frozen_bytes = if with_frozen { dims * 4 } else { 0 };
+        if body.len() != slab_bytes + frozen_bytes {
             return Err(fail("wrong length"));
         }
-        let slab: Box<[f32]> = body
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
-        if !reference.is_finite() || slab.iter().any(|v| !v.is_finite()) {
+        let floats = |bytes: &[u8]| -> Box<[f32]> {
+            bytes
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        let slab = floats(&body[..slab_bytes]);
+        let frozen_at = floats(&body[slab_bytes..]);
+        if !reference.is_finite()
+            || slab.iter().any(|v| !v.is_finite())
+            || frozen_at.iter().any(|v| v.is_infinite())
+        {
             return Err(fail("non-finite value"));
         }
         Ok(CompactModel {
@@ -274,6 +350,7 @@ impl CompactModel {
             reference,
             cohort,
             slab,
+            frozen_at,
         })
     }
 }

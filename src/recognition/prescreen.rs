@@ -11,6 +11,7 @@
 //! the benchmark `gallery_scale` measures.
 
 use super::compact::{CompactModel, MAX_COMPACT_STATES};
+use crate::model::frozen_channels;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -68,6 +69,8 @@ pub struct SampledProbe {
     data: Vec<f32>,
     /// What each sampled frame's value is measured against (0 without a background).
     background: [f32; SAMPLED_FRAMES],
+    /// Channels that hold one value through the walk, and that value.
+    frozen: Vec<(usize, f32)>,
 }
 
 impl SampledProbe {
@@ -99,6 +102,10 @@ impl SampledProbe {
         }
         Some(SampledProbe {
             dims,
+            frozen: frozen_channels(raw)
+                .into_iter()
+                .map(|d| (d, data[d * SAMPLED_FRAMES]))
+                .collect(),
             data,
             background: against,
         })
@@ -168,7 +175,8 @@ fn model_median<const K: usize, const FMA: bool>(
 ) -> Option<f32> {
     const { assert!(K <= MAX_COMPACT_STATES) };
     let dims = probe.dims;
-    let (means, halves, constants) = (model.means(), model.half_precisions(), model.constants());
+    let (means, halves) = (model.means(), model.half_precisions());
+    let constants = model.constants_thawed(&probe.frozen);
     let mut best = [f32::NEG_INFINITY; SAMPLED_FRAMES];
     for base in (0..SAMPLED_FRAMES).step_by(FRAMES_PER_BLOCK) {
         let mut acc = [[0.0f32; FRAMES_PER_BLOCK]; K];

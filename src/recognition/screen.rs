@@ -9,6 +9,7 @@
 //! AVX2 + FMA and chosen at run time, with a portable fallback.
 
 use super::compact::{CompactModel, MAX_COMPACT_STATES};
+use crate::model::frozen_channels;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -37,6 +38,8 @@ pub struct Probe {
     data: Vec<f32>,
     /// The background model's log-likelihood of each frame, or empty.
     background: Vec<f64>,
+    /// Channels that hold one value through the walk, and that value.
+    frozen: Vec<(usize, f32)>,
 }
 
 impl Probe {
@@ -54,6 +57,10 @@ impl Probe {
             frames,
             padded,
             dims,
+            frozen: frozen_channels(raw)
+                .into_iter()
+                .map(|d| (d, data[d * padded]))
+                .collect(),
             data,
             background: Vec::new(),
         }
@@ -311,7 +318,8 @@ fn emissions<const K: usize, const FMA: bool>(
     out: &mut [f32],
 ) {
     let (dims, padded) = (probe.dims, probe.padded);
-    let (means, halves, constants) = (model.means(), model.half_precisions(), model.constants());
+    let (means, halves) = (model.means(), model.half_precisions());
+    let constants = model.constants_thawed(&probe.frozen);
     for base in (0..padded).step_by(FRAMES_PER_BLOCK) {
         let mut acc = [[0.0f32; FRAMES_PER_BLOCK]; K];
         for (k, row) in acc.iter_mut().enumerate() {
