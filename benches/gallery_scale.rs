@@ -12,7 +12,8 @@
 //! load), and the answer is compared with that exhaustive ranking: the prescreen's recall (probes
 //! whose exhaustive top 5 are all inside what it passes on), the worst prescreen rank of an
 //! exhaustive top-5 model, and whether the top 5 (subjects and scores) and the decision are the
-//! exhaustive ones for every probe.
+//! exhaustive ones for every probe. `GK_GALLERY_PROBES=39_04,10_04` keeps some of the probes;
+//! `GK_GALLERY_UNCHECKED=1` times without the exhaustive comparison (reported as not measured).
 
 #[path = "support/mod.rs"]
 mod support;
@@ -53,12 +54,23 @@ fn main() {
     let largest = sizes.iter().copied().max().unwrap_or(0);
     let real = support::real_models();
     let options = IdentifyOptions::default();
+    let chosen = std::env::var("GK_GALLERY_PROBES").unwrap_or_default();
     let probes: Vec<TestProbe> = PROBES
         .iter()
+        .filter(|(subject, trial)| {
+            chosen.is_empty()
+                || chosen
+                    .split(',')
+                    .any(|p| p.trim() == format!("{subject}_{trial}"))
+        })
         .map(|(subject, trial)| {
             let (skeleton, motion) = support::load(subject, trial);
             let name = format!("{subject}_{trial}");
-            let exact = exhaustive(&real, &name, &motion, largest);
+            let exact = if std::env::var_os("GK_GALLERY_UNCHECKED").is_some() {
+                Vec::new()
+            } else {
+                exhaustive(&real, &name, &motion, largest)
+            };
             TestProbe {
                 name,
                 skeleton,
@@ -69,9 +81,9 @@ fn main() {
         .collect();
     let layouts = Layouts::default();
     println!(
-        "| subjects | build s | bytes/model | RSS MiB | identify p50 ms | p99 ms | prescreen keeps | prescreen recall | worst rank of a top-5 | same top-{TOP_K} and decision |"
+        "| subjects | build s | bytes/model | RSS MiB | identify p50 ms | p99 ms | CPU ms per identify | prescreen keeps | prescreen recall | worst rank of a top-5 | same top-{TOP_K} and decision |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for &size in &sizes {
         let build = Instant::now();
         let compact: Vec<CompactModel> = (0..size)
@@ -92,8 +104,14 @@ fn main() {
         };
         let mut times = Vec::new();
         let mut all_same = true;
+        let cpu_before = support::cpu_s();
         for probe in &probes {
-            let truth = top(&probe.exact[..size], TOP_K);
+            let checked = !probe.exact.is_empty();
+            let truth = if checked {
+                top(&probe.exact[..size], TOP_K)
+            } else {
+                Vec::new()
+            };
             for _ in 0..runs {
                 let t0 = Instant::now();
                 let quality = assess_quality(&probe.skeleton, &probe.motion, &options.quality);
@@ -110,6 +128,9 @@ fn main() {
                 let refs: Vec<&SubjectModel> = models.iter().collect();
                 let answer = finish(&refs, &mut features, quality, &options).expect("finish");
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
+                if !checked {
+                    continue;
+                }
                 let subjects: Vec<String> = truth.iter().map(|&i| subject_of(&real, i)).collect();
                 let same_top = answer.candidates.len() == truth.len()
                     && answer
@@ -141,10 +162,17 @@ fn main() {
                 }
             }
         }
-        let (keeps, recall, worst) = prescreen_recall(&compact, &probes, size);
+        let cpu_ms = (support::cpu_s() - cpu_before) * 1e3 / times.len().max(1) as f64;
+        let (keeps, recall, worst) = if probes.iter().all(|p| !p.exact.is_empty()) {
+            prescreen_recall(&compact, &probes, size)
+        } else {
+            let keep = PrescreenPolicy::default().keep(size);
+            all_same = false;
+            (keep, "not measured".to_string(), 0)
+        };
         times.sort_by(f64::total_cmp);
         println!(
-            "| {size} | {build_s:.1} | {bytes} | {rss:.0} | {:.1} | {:.1} | {} | {} | {} | {} |",
+            "| {size} | {build_s:.1} | {bytes} | {rss:.0} | {:.1} | {:.1} | {cpu_ms:.0} | {} | {} | {} | {} |",
             support::percentile(&times, 0.5),
             support::percentile(&times, 0.99),
             keeps.map_or("none".to_string(), |k| k.to_string()),
@@ -224,21 +252,22 @@ fn exhaustive(real: &[SubjectModel], name: &str, motion: &Motion, size: usize) -
         ubm_ratio(&frames, &background, model.layout.len()).expect("ratio")
     };
     let path = cache_dir().join(format!("exhaustive-{name}.f64"));
-    if let Ok(bytes) = std::fs::read(&path) {
-        let cached: Vec<f64> = bytes
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-            .collect();
-        if cached.len() >= size {
-            let step = (size / 64).max(1);
-            for i in (0..size).step_by(step) {
-                assert_eq!(cached[i], score(i), "stale cache {}", path.display());
-            }
-            return cached[..size].to_vec();
-        }
+    let mut scores: Vec<f64> = std::fs::read(&path)
+        .unwrap_or_default()
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    let step = (scores.len().min(size) / 64).max(1);
+    for i in (0..scores.len().min(size)).step_by(step) {
+        assert_eq!(scores[i], score(i), "stale cache {}", path.display());
+    }
+    if scores.len() >= size {
+        scores.truncate(size);
+        return scores;
     }
     let started = Instant::now();
-    let scores: Vec<f64> = (0..size).into_par_iter().map(score).collect();
+    let more: Vec<f64> = (scores.len()..size).into_par_iter().map(score).collect();
+    scores.extend(more);
     eprintln!(
         "exhaustive exact scoring of {name} under {size} models: {:.0} s",
         started.elapsed().as_secs_f64()
