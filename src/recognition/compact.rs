@@ -3,10 +3,11 @@
 //! A diagonal (or spherical) model's normalisation, joint weights and log-Jacobian fold into
 //! per-state means, half-precisions and constants on the raw joint-angle scale, so the emission
 //! log density of a raw frame `x` in state `k` is `c_k − Σ_d h_kd (x_d − m_kd)²`. Stored as one
-//! `f32` slab (about 1.9 kB for 4 states × 56 channels, a sixth of the full model in memory), it
-//! scores a walk to within about 1e-4 of the exact normalised score where a model fits (the
-//! error grows to about 0.5 % of the score for a model that fits terribly); the exact `f64`
-//! model re-scores whatever is shown or decided on.
+//! `f32` slab, with the value each channel is scored at when frozen in a probe (about 2.2 kB in
+//! memory for 4 states × 56 channels, a sixth of the full model), it scores a walk to within about
+//! 1e-4 of the exact normalised score where a model fits (the error grows to about 0.5 % of the
+//! score for a model that fits terribly); the exact `f64` model re-scores whatever is shown or
+//! decided on.
 
 use crate::features::FeatureLayout;
 use crate::hmm::Covariance;
