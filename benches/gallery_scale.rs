@@ -104,7 +104,7 @@ fn main() {
         };
         let mut times = Vec::new();
         let mut all_same = true;
-        let cpu_before = support::cpu_s();
+        let cpu_before = cpu_s();
         for probe in &probes {
             let checked = !probe.exact.is_empty();
             let truth = if checked {
@@ -162,7 +162,7 @@ fn main() {
                 }
             }
         }
-        let cpu_ms = (support::cpu_s() - cpu_before) * 1e3 / times.len().max(1) as f64;
+        let cpu_ms = (cpu_s() - cpu_before) * 1e3 / times.len().max(1) as f64;
         let (keeps, recall, worst) = if probes.iter().all(|p| !p.exact.is_empty()) {
             prescreen_recall(&compact, &probes, size)
         } else {
@@ -280,4 +280,21 @@ fn exhaustive(real: &[SubjectModel], name: &str, motion: &Motion, size: usize) -
 
 fn cache_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/gallery_scale")
+}
+
+/// CPU seconds this process has used (user + system, all threads; 10 ms resolution).
+pub fn cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<f64> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|f| f.parse().ok())
+        .collect();
+    // After the command name: state is not a number, so utime and stime are entries 10 and 11.
+    fields
+        .get(10)
+        .zip(fields.get(11))
+        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
 }

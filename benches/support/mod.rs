@@ -82,23 +82,6 @@ pub fn rss_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-/// CPU seconds this process has used (user + system, all threads; 10 ms resolution).
-pub fn cpu_s() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<f64> = stat
-        .rsplit(')')
-        .next()
-        .unwrap_or_default()
-        .split_whitespace()
-        .filter_map(|f| f.parse().ok())
-        .collect();
-    // After the command name: state is not a number, so utime and stime are entries 10 and 11.
-    fields
-        .get(10)
-        .zip(fields.get(11))
-        .map_or(f64::NAN, |(u, s)| (u + s) / 100.0)
-}
-
 /// The `p` quantile of sorted values (nearest rank).
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
