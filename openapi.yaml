@@ -103,6 +103,67 @@ paths:
       security:
       - bearer:
         - admin
+  /v1/gallery/import:
+    post:
+      tags:
+      - bundles
+      operationId: import_gallery
+      parameters:
+      - name: allow_unsigned
+        in: query
+        description: |-
+          Accept bundles that are unsigned or signed by a deployment this one does not trust
+          (admin keys only; every other check still applies). Default false.
+        required: false
+        schema:
+          type: boolean
+      requestBody:
+        description: One bundle per line, as `GET /v1/subjects/{id}/export` answers it (at most 20,000 per request)
+        content:
+          application/x-ndjson:
+            schema:
+              type: string
+        required: true
+      responses:
+        '200':
+          description: Every bundle imported; their active versions serve at once
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/GalleryImported'
+        '403':
+          description: allow_unsigned without an admin key
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: 'A subject exists already (or appears twice): `item` names it; the bundles before its batch (`imported`) were stored, none of its batch'
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: A bundle over the bundle size limit, or too many bundles
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: 'A bundle with a bad checksum or signature, or content a trained model could not have: `item` names it; `imported` bundles before its batch were stored, none of its batch'
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        default:
+          description: An error, as RFC 9457 problem+json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+      security:
+      - bearer:
+        - enroll
   /v1/identify:
     post:
       tags:
@@ -1327,7 +1388,9 @@ components:
         log_likelihood_per_frame:
           type: number
           format: double
-          description: Raw log-likelihood per frame (breaks ties of `score`).
+          description: |-
+            Raw log-likelihood per frame. Not the ranking key: it only orders candidates of equal
+            `score`.
         model_version:
           type: integer
           format: int64
@@ -1336,8 +1399,9 @@ components:
           type: number
           format: double
           description: |-
-            Normalised score (ranking key, compared with `threshold`): under Z-norm, how many of the
-            model's impostor standard deviations the walk scores above its impostor mean.
+            The ranking key, compared with `threshold`: the normalised score under the request's
+            `normalisation` (by default `ubm`: the median over frames of the log-likelihood ratio
+            against the background model, nats per frame per channel).
         subject_id:
           type: string
     DecisionView:
@@ -1383,6 +1447,21 @@ components:
       - amc
       - bvh
       - ndjson
+    GalleryImported:
+      type: object
+      description: What a bulk import stored.
+      required:
+      - imported
+      - batches
+      properties:
+        batches:
+          type: integer
+          description: Transactions they were stored in (at most 256 subjects each).
+          minimum: 0
+        imported:
+          type: integer
+          description: Subjects created, each with its active version serving.
+          minimum: 0
     GenerateBody:
       type: object
       description: What to generate.
@@ -1724,11 +1803,23 @@ components:
           - string
           - 'null'
           description: The field or upload part at fault.
+        imported:
+          type:
+          - integer
+          - 'null'
+          description: Bundles a stopped bulk import had stored before the failing item's batch.
+          minimum: 0
         instance:
           type:
           - string
           - 'null'
           description: The request path.
+        item:
+          type:
+          - integer
+          - 'null'
+          description: The 0-based position of the bundle a bulk import stopped at.
+          minimum: 0
         line:
           type:
           - integer

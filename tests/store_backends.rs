@@ -7,8 +7,8 @@ mod backends;
 
 use futures_util::TryStreamExt;
 use gaitkeeper::store::{
-    AuditRow, IdempotencyClaim, JobRow, KeyRow, ModelRow, NewClaim, NewSubject, SampleRow, Store,
-    StoreError,
+    AuditRow, IdempotencyClaim, ImportedSubject, JobRow, KeyRow, ModelRow, NewClaim, NewSubject,
+    SampleRow, Store, StoreError,
 };
 
 fn subject(id: &str) -> NewSubject {
@@ -31,6 +31,18 @@ fn model(subject_id: &str, json: &str) -> ModelRow {
         model_json: json.into(),
         fit_report_json: "{}".into(),
         compact: Some(vec![1, 2, 3]),
+    }
+}
+
+fn imported(id: &str) -> ImportedSubject {
+    ImportedSubject {
+        subject: subject(id),
+        skeleton_asf: Some(b"skeleton".to_vec()),
+        models: vec![ModelRow {
+            version: 1,
+            ..model(id, "{}")
+        }],
+        active_version: Some(1),
     }
 }
 
@@ -149,9 +161,22 @@ async fn contract(url: &str) {
         store.subject("alice").await.unwrap().active_version,
         Some(2)
     );
-    store.activate_model("alice", 1).await.unwrap();
+    let scoring: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    assert_eq!(
+        (
+            scoring.len(),
+            scoring[0].version,
+            scoring[0].compact.as_deref()
+        ),
+        (1, 2, Some([1u8, 2, 3].as_slice())),
+        "a commit writes the new version's scoring entry"
+    );
+    store
+        .activate_model("alice", 1, Some(&[1, 2, 3]))
+        .await
+        .unwrap();
     assert!(matches!(
-        store.activate_model("alice", 9).await,
+        store.activate_model("alice", 9, None).await,
         Err(StoreError::NotFound)
     ));
     let active = store.active_model("alice").await.unwrap().expect("active");
@@ -171,12 +196,35 @@ async fn contract(url: &str) {
         (1, Some([1u8, 2, 3].as_slice()), None),
         "the compact form, and no JSON when there is one"
     );
-    store.set_compact("alice", 2, &[9]).await.unwrap();
-    assert_eq!(
-        store.model("alice", 2).await.unwrap().compact,
-        Some(vec![9])
-    );
     assert_eq!(active.compact, Some(vec![1, 2, 3]));
+    // The compact form of a version that is not active is not stored; the active one's is.
+    store.set_compact("alice", 2, &[9]).await.unwrap();
+    store.set_compact("alice", 1, &[8]).await.unwrap();
+    let scoring: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    assert_eq!(
+        (
+            scoring.len(),
+            scoring[0].version,
+            scoring[0].compact.as_deref()
+        ),
+        (1, 1, Some([8u8].as_slice()))
+    );
+    assert_eq!(store.model("alice", 2).await.unwrap().compact, None);
+    // Without a compact form the entry brings the model's JSON.
+    store.activate_model("alice", 2, None).await.unwrap();
+    let scoring: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    assert_eq!(
+        (
+            scoring[0].version,
+            scoring[0].compact.as_deref(),
+            scoring[0].model_json.as_deref()
+        ),
+        (2, None, Some("{\"v\":2}"))
+    );
+    store
+        .activate_model("alice", 1, Some(&[1, 2, 3]))
+        .await
+        .unwrap();
     assert_eq!(
         store.active_versions().await.unwrap(),
         vec![("alice".to_string(), 1)]
@@ -188,27 +236,62 @@ async fn contract(url: &str) {
     );
 
     // Import: all or nothing.
-    store
-        .import_subject(
-            &subject("carol"),
-            Some(b"skeleton"),
-            &[ModelRow {
-                version: 1,
-                ..model("carol", "{}")
-            }],
-            Some(1),
-        )
-        .await
-        .unwrap();
+    store.import_subject(&imported("carol")).await.unwrap();
     assert!(
         store
-            .import_subject(&subject("carol"), None, &[], None)
+            .import_subject(&ImportedSubject {
+                skeleton_asf: None,
+                models: Vec::new(),
+                active_version: None,
+                ..imported("carol")
+            })
             .await
             .is_err()
     );
     assert_eq!(
         store.subject("carol").await.unwrap().active_version,
         Some(1)
+    );
+    // A batch: every subject or none; the error names the item.
+    let failed = store
+        .import_subjects(
+            &[imported("dave"), imported("erin"), imported("carol")],
+            &[],
+        )
+        .await
+        .expect_err("carol exists");
+    assert_eq!(failed.item, Some(2));
+    assert!(matches!(failed.source, StoreError::Conflict));
+    assert!(matches!(
+        store.subject("dave").await,
+        Err(StoreError::NotFound)
+    ));
+    let event = AuditRow {
+        id: "ev-batch".into(),
+        at: 5,
+        actor: "k1".into(),
+        action: "subject.import".into(),
+        subject_id: Some("dave".into()),
+        request_id: None,
+        outcome: "ok".into(),
+    };
+    store
+        .import_subjects(&[imported("dave"), imported("erin")], &[event])
+        .await
+        .unwrap();
+    assert_eq!(store.subject("erin").await.unwrap().active_version, Some(1));
+    let entries: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    let mut ids: Vec<_> = entries.iter().map(|e| e.subject_id.as_str()).collect();
+    ids.sort();
+    assert_eq!(ids, ["alice", "carol", "dave", "erin"]);
+    assert!(
+        store
+            .audit_page(i64::MAX, 100)
+            .await
+            .unwrap()
+            .iter()
+            .any(|e| e.id == "ev-batch"),
+        "the batch's audit events commit with it"
     );
 
     // Jobs: one open job per subject, claims, leases, ownership, commit with the job.
@@ -466,6 +549,12 @@ async fn contract(url: &str) {
     let erased = store.erase_subject("alice").await.unwrap();
     assert_eq!((erased.samples, erased.models), (1, 2));
     assert!(store.sample_blobs("alice").await.unwrap().is_empty());
+    let entries: Vec<_> = store.active_scoring().try_collect().await.unwrap();
+    assert!(
+        entries.iter().all(|e| e.subject_id != "alice"),
+        "erasure removes the scoring entry"
+    );
+    assert_eq!(store.active_versions().await.unwrap().len(), entries.len());
     store.close().await;
 }
 

@@ -28,6 +28,26 @@ pub fn load(subject: &str, trial: &str) -> (Skeleton, Motion) {
 
 /// Models of 07, 16, 35 and 39 from three walks each (no generation style: smaller).
 pub fn real_models() -> Vec<SubjectModel> {
+    let mut models = four_models();
+    for model in &mut models {
+        model.style = None;
+    }
+    models
+}
+
+/// Models of 07, 16, 35 and 39 from three walks each as the service stores them: generation
+/// style included (real-sized, about 88 KB of JSON each) and calibrated on the cohort.
+#[allow(dead_code)]
+pub fn trained_models() -> Vec<SubjectModel> {
+    let mut models = four_models();
+    for model in &mut models {
+        gaitkeeper::recognition::calibrate(model);
+        model.validate().expect("a trained model passes its checks");
+    }
+    models
+}
+
+fn four_models() -> Vec<SubjectModel> {
     [
         ("07", ["01", "02", "03"]),
         ("16", ["15", "16", "21"]),
@@ -46,9 +66,7 @@ pub fn real_models() -> Vec<SubjectModel> {
                 motion,
             })
             .collect();
-        let mut model = train_subject(subject, &walks, &TrainConfig::default()).expect("train");
-        model.style = None;
-        model
+        train_subject(subject, &walks, &TrainConfig::default()).expect("train")
     })
     .collect()
 }
@@ -93,4 +111,19 @@ pub fn sizes(variable: &str, default: &[usize]) -> Vec<usize> {
         .ok()
         .map(|s| s.split(',').filter_map(|n| n.trim().parse().ok()).collect())
         .unwrap_or_else(|| default.to_vec())
+}
+
+/// Drops a file's pages from the page cache (`dd iflag=nocache`, i.e. `posix_fadvise(DONTNEED)`
+/// on the whole file), so the next read comes from the disk. Without root, the only way to get a
+/// cold file; writes are synced first so every page is clean and can go.
+#[allow(dead_code)]
+pub fn drop_from_page_cache(path: &Path) {
+    let synced = std::process::Command::new("sync").status();
+    let dropped = std::process::Command::new("dd")
+        .arg(format!("if={}", path.display()))
+        .args(["iflag=nocache", "count=0", "status=none"])
+        .status();
+    if !(synced.is_ok_and(|s| s.success()) && dropped.is_ok_and(|s| s.success())) {
+        eprintln!("warning: {} may still be in the page cache", path.display());
+    }
 }

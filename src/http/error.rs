@@ -46,6 +46,12 @@ pub struct Problem {
     /// Seconds to wait (also in `Retry-After`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub retry_after_s: Option<u64>,
+    /// The 0-based position of the bundle a bulk import stopped at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub item: Option<usize>,
+    /// Bundles a stopped bulk import had stored before the failing item's batch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imported: Option<usize>,
 }
 
 impl Problem {
@@ -64,6 +70,8 @@ impl Problem {
             code: None,
             required_scope: None,
             retry_after_s: None,
+            item: None,
+            imported: None,
         }
     }
 
@@ -236,6 +244,26 @@ pub fn problem_for(error: &ServiceError) -> Problem {
             "Not available in this build",
             error,
         ),
+        E::ImportStopped {
+            item,
+            imported,
+            source,
+            ..
+        } => {
+            let inner = problem_for(source);
+            // A 5xx stays opaque; a 4xx says which item and why.
+            let detail = if inner.status >= 500 {
+                inner.detail.clone()
+            } else {
+                Some(error.to_string())
+            };
+            Problem {
+                item: Some(*item),
+                imported: Some(*imported),
+                detail,
+                ..inner
+            }
+        }
         E::Internal(cause) => {
             tracing::error!(%cause, "internal error");
             Problem::new(

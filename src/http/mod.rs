@@ -9,6 +9,7 @@ mod bundles;
 mod connection;
 mod console;
 mod error;
+mod gallery_import;
 mod generate;
 mod idempotent;
 mod keys;
@@ -48,8 +49,10 @@ use utoipa_swagger_ui::SwaggerUi;
 pub struct HttpConfig {
     /// Largest walk upload (samples, identify, verify), bytes. Default 32 MiB.
     pub max_upload_bytes: usize,
-    /// Largest bundle import, bytes. Default 16 MiB.
+    /// Largest bundle import, bytes (also each bundle of a gallery import). Default 16 MiB.
     pub max_bundle_bytes: usize,
+    /// Largest gallery import (`POST /v1/gallery/import`), bytes. Default 4 GiB.
+    pub max_gallery_import_bytes: usize,
     /// Largest JSON body elsewhere, bytes. Default 64 KiB.
     pub max_json_bytes: usize,
     /// Time to produce response headers. Default 60 s.
@@ -75,6 +78,7 @@ impl Default for HttpConfig {
         HttpConfig {
             max_upload_bytes: 32 << 20,
             max_bundle_bytes: 16 << 20,
+            max_gallery_import_bytes: 4 << 30,
             max_json_bytes: 64 << 10,
             request_timeout: Duration::from_secs(60),
             header_read_timeout: Duration::from_secs(15),
@@ -223,6 +227,10 @@ fn routes(config: &HttpConfig) -> OpenApiRouter<AppState> {
         .merge(with_limit(recognition::router(), config.max_upload_bytes))
         .merge(with_limit(generate::router(), json))
         .merge(with_limit(bundles::router(), config.max_bundle_bytes))
+        .merge(with_limit(
+            gallery_import::router(),
+            config.max_gallery_import_bytes,
+        ))
         .merge(with_limit(keys::router(), json))
         .merge(with_limit(positions::router(), config.max_upload_bytes))
         .merge(with_limit(skeleton::router(), config.max_upload_bytes))

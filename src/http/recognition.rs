@@ -48,12 +48,14 @@ struct CandidateView {
     subject_id: String,
     /// The model version that scored the walk.
     model_version: i64,
-    /// Normalised score (ranking key, compared with `threshold`): under Z-norm, how many of the
-    /// model's impostor standard deviations the walk scores above its impostor mean.
+    /// The ranking key, compared with `threshold`: the normalised score under the request's
+    /// `normalisation` (by default `ubm`: the median over frames of the log-likelihood ratio
+    /// against the background model, nats per frame per channel).
     score: f64,
     /// Raw log-likelihood of the walk's joint angles (nats).
     log_likelihood: f64,
-    /// Raw log-likelihood per frame (breaks ties of `score`).
+    /// Raw log-likelihood per frame. Not the ranking key: it only orders candidates of equal
+    /// `score`.
     log_likelihood_per_frame: f64,
 }
 

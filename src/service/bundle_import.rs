@@ -5,11 +5,11 @@ use super::bundle::{BUNDLE_FORMAT, Bundle, Payload, checksum};
 use super::error::ServiceError;
 use super::subjects::check_subject;
 use super::time::now_ms;
-use super::{CreateSubject, Principal, Scope, Service, Signer, walks};
+use super::{BundleKeys, CreateSubject, Principal, Scope, Service, Signer, walks};
 use crate::features::FeatureLayout;
 use crate::model::SubjectModel;
 use crate::recognition::{CompactModel, Layouts};
-use crate::store::{ModelRow, NewSubject, StoreError};
+use crate::store::{ImportedSubject, ModelRow, NewSubject, StoreError};
 use std::collections::HashSet;
 
 /// Most model versions a bundle may carry.
@@ -26,7 +26,7 @@ const MAX_PIPELINE_CHARS: usize = 500;
 const MAX_SAMPLE_IDS: usize = 10_000;
 
 /// How an import was trusted, for the audit trail.
-fn trust_label(signer: &Result<Signer, String>) -> String {
+pub(super) fn trust_label(signer: &Result<Signer, String>) -> String {
     match signer {
         Ok(Signer::Local) => "signed".into(),
         Ok(Signer::Trusted(id)) => format!("trusted:{id}"),
@@ -35,12 +35,12 @@ fn trust_label(signer: &Result<Signer, String>) -> String {
 }
 
 /// A bundle checked and turned into rows.
-struct Checked {
-    subject: NewSubject,
-    skeleton: Option<Vec<u8>>,
-    rows: Vec<ModelRow>,
-    active_version: Option<i64>,
-    active: Option<(i64, String, SubjectModel)>,
+pub(super) struct Checked {
+    pub(super) imported: ImportedSubject,
+    /// The active version, its pipeline and model (for the registry).
+    pub(super) active: Option<(i64, String, SubjectModel)>,
+    /// How the bundle was trusted.
+    pub(super) signer: Result<Signer, String>,
 }
 
 fn check_version(model: &super::bundle::PayloadModel, now: i64) -> Result<(), ServiceError> {
@@ -83,12 +83,60 @@ fn check_version(model: &super::bundle::PayloadModel, now: i64) -> Result<(), Se
     Ok(())
 }
 
-/// Parses and checks a bundle's payload (CPU work: run it on the pool).
+/// Checks a bundle in full: format, checksum and signature, then its payload (CPU work: run it
+/// on the pool). The signature must be this deployment's or a trusted one's unless
+/// `allow_unsigned` (the caller checked that it is an admin's).
+pub(super) fn check_bundle(
+    bundle: &Bundle,
+    allow_unsigned: bool,
+    keys: &BundleKeys,
+    limits: &walks::WalkLimits,
+    layouts: &Layouts,
+) -> Result<Checked, ServiceError> {
+    if bundle.format != BUNDLE_FORMAT {
+        return Err(ServiceError::invalid(
+            "format",
+            format!("expected `{BUNDLE_FORMAT}`"),
+        ));
+    }
+    if checksum(&bundle.payload) != bundle.checksum.to_ascii_lowercase() {
+        return Err(ServiceError::invalid(
+            "checksum",
+            "does not match the payload: the bundle is damaged or was altered",
+        ));
+    }
+    let signer = match &bundle.signature {
+        Some(signature) => keys.verify(&bundle.format, &bundle.payload, signature),
+        None => Err("the bundle is not signed".to_string()),
+    };
+    if let Err(reason) = &signer
+        && !allow_unsigned
+    {
+        return Err(ServiceError::invalid(
+            "signature",
+            format!(
+                "{reason}; only bundles signed by this deployment or one it trusts are \
+                 imported (an admin may pass allow_unsigned=true)"
+            ),
+        ));
+    }
+    let (imported, active) = check_payload(&bundle.payload, limits, layouts)?;
+    Ok(Checked {
+        imported,
+        active,
+        signer,
+    })
+}
+
+/// The active version of a bundle, its pipeline and model.
+type Active = Option<(i64, String, SubjectModel)>;
+
+/// Parses and checks a bundle's payload.
 fn check_payload(
     text: &str,
     limits: &walks::WalkLimits,
     layouts: &Layouts,
-) -> Result<Checked, ServiceError> {
+) -> Result<(ImportedSubject, Active), ServiceError> {
     let payload: Payload =
         serde_json::from_str(text).map_err(|e| ServiceError::invalid("payload", e.to_string()))?;
     let subject = payload.subject;
@@ -163,7 +211,7 @@ fn check_payload(
             "the active version is not among the models",
         ));
     }
-    Ok(Checked {
+    let imported = ImportedSubject {
         subject: NewSubject {
             id: request.id,
             display_name: request.display_name,
@@ -171,11 +219,11 @@ fn check_payload(
             retain_until: request.retain_until,
             created_at: now,
         },
-        skeleton: payload.skeleton_asf.map(String::into_bytes),
-        rows,
+        skeleton_asf: payload.skeleton_asf.map(String::into_bytes),
+        models: rows,
         active_version: payload.active_version,
-        active,
-    })
+    };
+    Ok((imported, active))
 }
 
 impl Service {
@@ -192,63 +240,24 @@ impl Service {
         if allow_unsigned {
             who.require(Scope::Admin)?;
         }
-        if bundle.format != BUNDLE_FORMAT {
-            return Err(ServiceError::invalid(
-                "format",
-                format!("expected `{BUNDLE_FORMAT}`"),
-            ));
-        }
-        if checksum(&bundle.payload) != bundle.checksum.to_ascii_lowercase() {
-            return Err(ServiceError::invalid(
-                "checksum",
-                "does not match the payload: the bundle is damaged or was altered",
-            ));
-        }
-        let signer = match &bundle.signature {
-            Some(signature) => {
-                self.bundle_keys()
-                    .verify(&bundle.format, &bundle.payload, signature)
-            }
-            None => Err("the bundle is not signed".to_string()),
-        };
-        if let Err(reason) = &signer
-            && !allow_unsigned
-        {
-            return Err(ServiceError::invalid(
-                "signature",
-                format!(
-                    "{reason}; only bundles signed by this deployment or one it trusts are \
-                     imported (an admin may pass allow_unsigned=true)"
-                ),
-            ));
-        }
         let limits = self.config().walks.clone();
         let layouts = std::sync::Arc::clone(self.registry().layouts());
-        let payload = bundle.payload;
+        let keys = self.bundle_keys().clone();
         let checked = self
             .cpu
-            .run(move || check_payload(&payload, &limits, &layouts))
+            .run(move || check_bundle(&bundle, allow_unsigned, &keys, &limits, &layouts))
             .await??;
         let _writes = self.registry_writes.lock().await;
-        match self
-            .store()
-            .import_subject(
-                &checked.subject,
-                checked.skeleton.as_deref(),
-                &checked.rows,
-                checked.active_version,
-            )
-            .await
-        {
+        match self.store().import_subject(&checked.imported).await {
             Err(StoreError::Conflict) => {
                 return Err(ServiceError::Conflict(format!(
                     "subject `{}` exists already",
-                    checked.subject.id
+                    checked.imported.subject.id
                 )));
             }
             other => other?,
         }
-        let id = checked.subject.id;
+        let id = checked.imported.subject.id;
         if let Some((version, pipeline, model)) = checked.active {
             self.register(&id, version, pipeline, model);
         }
@@ -257,7 +266,11 @@ impl Service {
             "subject.import",
             Some(&id),
             request_id,
-            &format!("models={} {}", checked.rows.len(), trust_label(&signer)),
+            &format!(
+                "models={} {}",
+                checked.imported.models.len(),
+                trust_label(&checked.signer)
+            ),
         )
         .await;
         Ok(id)

@@ -83,6 +83,20 @@ pub enum ServiceError {
     /// The capability is not available in this build.
     #[error("{0}")]
     Unavailable(String),
+    /// A bulk import stopped at one item: the batches before it are stored, nothing of its
+    /// batch is.
+    #[error("item {item}{}: {source}; the {imported} bundles before its batch were imported, none of its batch",
+        subject_id.as_ref().map(|id| format!(" (subject `{id}`)")).unwrap_or_default())]
+    ImportStopped {
+        /// The failing item's 0-based position in the request.
+        item: usize,
+        /// Its subject, when the bundle says.
+        subject_id: Option<String>,
+        /// Bundles stored by earlier batches of the request.
+        imported: usize,
+        /// Why the item failed.
+        source: Box<ServiceError>,
+    },
     /// Anything else: logged, not shown.
     #[error("internal error: {0}")]
     Internal(String),

@@ -6,6 +6,7 @@
 //! runtime.
 
 mod bundle;
+mod bundle_batch;
 mod bundle_import;
 mod config;
 mod error;
@@ -21,6 +22,7 @@ mod recognition;
 mod registry;
 mod scopes;
 mod signing;
+mod snapshot;
 mod subject_models;
 mod subjects;
 mod sync;
@@ -29,6 +31,7 @@ mod training;
 mod walks;
 
 pub use bundle::{BUNDLE_FORMAT, Bundle};
+pub use bundle_batch::{IMPORT_BATCH, IMPORT_BATCH_BYTES, ImportSummary};
 pub use config::ServiceConfig;
 pub use error::ServiceError;
 pub use generation::{GenerateRequest, WalkFormat, WalkStream};

@@ -3,13 +3,14 @@
 
 use super::error::ServiceError;
 use super::walks;
-use super::{Gallery, Principal, Scope, Scoring, Service};
+use super::{Gallery, Principal, RegisteredModel, Scope, Scoring, Service};
 use crate::features::FeatureError;
 use crate::model::{ModelError, SubjectModel};
 use crate::recognition::{
     Decision, GalleryEntry, IdentifyOptions, ProbeFeatures, Quality, SHORTLIST_EXTRA,
     ScoreNormalisation, UnknownReason, assess_quality, finish, shortlist_gallery, verify,
 };
+use std::sync::Arc;
 
 /// A probe walk and how to judge it.
 #[derive(Debug, Clone)]
@@ -150,15 +151,18 @@ fn model_error(error: ModelError) -> ServiceError {
     }
 }
 
-/// The gallery's entries as the pipeline sees them.
-fn entries(gallery: &Gallery) -> Vec<GalleryEntry<'_>> {
+/// The gallery's entries as the pipeline sees them, beside the registry entries they belong to.
+fn entries(gallery: &Gallery) -> (Vec<GalleryEntry<'_>>, Vec<&Arc<RegisteredModel>>) {
     gallery
         .iter()
-        .map(|entry| match &entry.scoring {
-            Scoring::Exact(model) => GalleryEntry::Exact(model),
-            Scoring::Compact(compact) => GalleryEntry::Compact(compact),
+        .map(|entry| {
+            let scoring = match &entry.scoring {
+                Scoring::Exact(model) => GalleryEntry::Exact(model),
+                Scoring::Compact(compact) => GalleryEntry::Compact(compact),
+            };
+            (scoring, entry)
         })
-        .collect()
+        .unzip()
 }
 
 impl Service {
@@ -185,16 +189,18 @@ impl Service {
                 let walk = walks::read_any_walk(asf.as_deref(), &amc, &limits, &mut budget)?;
                 let quality = assess_quality(&walk.skeleton, &walk.motion, &options.quality);
                 let mut probe = ProbeFeatures::new(walk.motion);
+                let (scoring, members) = entries(&scan);
                 let shortlisted =
-                    shortlist_gallery(&entries(&scan), &mut probe, keep, options.normalisation)
-                        .map_err(model_error)?;
+                    shortlist_gallery(&scoring, &mut probe, keep, options.normalisation)
+                        .map_err(model_error)?
+                        .into_iter()
+                        .map(|index| Arc::clone(members[index]))
+                        .collect::<Vec<_>>();
                 Ok((probe, quality, shortlisted))
             })
             .await??;
         let models = futures_util::future::try_join_all(
-            shortlisted
-                .iter()
-                .map(|&index| self.full_model(&gallery[index])),
+            shortlisted.iter().map(|entry| self.full_model(entry)),
         )
         .await?;
         let identification = self
@@ -204,12 +210,7 @@ impl Service {
                 finish(&refs, &mut probe, quality, &options).map_err(model_error)
             })
             .await??;
-        let version_of = |subject: &str| {
-            gallery
-                .binary_search_by(|m| m.subject_id.as_str().cmp(subject))
-                .map(|i| gallery[i].version)
-                .unwrap_or(0)
-        };
+        let version_of = |subject: &str| gallery.get(subject).map_or(0, |m| m.version);
         let candidates = identification
             .candidates
             .iter()

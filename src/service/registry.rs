@@ -1,10 +1,13 @@
 //! The in-memory registry: how to score the active model of every subject, as an immutable
-//! snapshot that readers clone in O(1) and writers replace. Diagonal and spherical models are
-//! held in their compact single-precision form (about 2 kB each); other models in full.
+//! snapshot that readers clone in O(1) and writers replace by a persistent update
+//! ([`Gallery`]): a change to one subject copies the path to it, not the gallery. Diagonal and
+//! spherical models are held in their compact single-precision form (about 2 kB each); other
+//! models in full.
 
+use super::snapshot::{Keyed, Snapshot};
 use crate::model::SubjectModel;
 use crate::recognition::{CompactModel, Layouts};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex, RwLock};
 
 /// How a registered model scores a probe.
 #[derive(Debug)]
@@ -50,13 +53,23 @@ impl RegisteredModel {
     }
 }
 
-/// Snapshot of the registry, sorted by subject id.
-pub type Gallery = Arc<Vec<Arc<RegisteredModel>>>;
+impl Keyed for RegisteredModel {
+    fn key(&self) -> &str {
+        &self.subject_id
+    }
+}
 
-/// Active models by subject, kept in step with the store.
+/// A snapshot of the registry: every subject's active model, sorted by subject id.
+pub type Gallery = Snapshot<RegisteredModel>;
+
+/// Active models by subject, kept in step with the store. Readers take the current snapshot
+/// (one reference count, under a read lock held for no longer); a writer builds the next
+/// snapshot from the current one, copying only the path to the subject it changes.
 #[derive(Debug, Default)]
 pub struct Registry {
     snapshot: RwLock<Gallery>,
+    /// Serialises writers, so no change is built on a snapshot another writer is replacing.
+    writer: Mutex<()>,
     layouts: Arc<Layouts>,
 }
 
@@ -74,42 +87,45 @@ impl Registry {
             .clone()
     }
 
-    /// Replaces everything.
+    /// Replaces everything (one entry per subject; of repeats, the last is kept).
     pub fn replace(&self, mut models: Vec<Arc<RegisteredModel>>) {
+        let _writer = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        models.reverse();
         models.sort_by(|a, b| a.subject_id.cmp(&b.subject_id));
-        self.set(models);
-        self.record();
+        models.dedup_by(|a, b| a.subject_id == b.subject_id);
+        self.set(Gallery::from_sorted(models));
     }
 
     /// Adds or replaces one subject's model.
     pub fn upsert(&self, model: RegisteredModel) {
-        let mut models: Vec<Arc<RegisteredModel>> = self.snapshot().iter().cloned().collect();
-        match models.binary_search_by(|m| m.subject_id.as_str().cmp(&model.subject_id)) {
-            Ok(index) => models[index] = Arc::new(model),
-            Err(index) => models.insert(index, Arc::new(model)),
+        self.upsert_all(vec![model]);
+    }
+
+    /// Adds or replaces several subjects' models, published as one change.
+    pub fn upsert_all(&self, models: Vec<RegisteredModel>) {
+        let _writer = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        let mut next = self.snapshot();
+        for model in models {
+            next = next.with(Arc::new(model));
         }
-        self.set(models);
-        self.record();
+        self.set(next);
     }
 
     /// Removes a subject; whether it was there.
     pub fn remove(&self, subject_id: &str) -> bool {
-        let mut models: Vec<Arc<RegisteredModel>> = self.snapshot().iter().cloned().collect();
-        let before = models.len();
-        models.retain(|m| m.subject_id != subject_id);
-        let removed = models.len() != before;
-        self.set(models);
-        self.record();
-        removed
+        let _writer = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        match self.snapshot().without(subject_id) {
+            Some(next) => {
+                self.set(next);
+                true
+            }
+            None => false,
+        }
     }
 
     /// One subject's active model.
     pub fn get(&self, subject_id: &str) -> Option<Arc<RegisteredModel>> {
-        let snapshot = self.snapshot();
-        snapshot
-            .binary_search_by(|m| m.subject_id.as_str().cmp(subject_id))
-            .ok()
-            .map(|index| snapshot[index].clone())
+        self.snapshot().get(subject_id).cloned()
     }
 
     /// Number of subjects with an active model.
@@ -122,11 +138,13 @@ impl Registry {
         self.len() == 0
     }
 
-    fn set(&self, models: Vec<Arc<RegisteredModel>>) {
-        *self.snapshot.write().unwrap_or_else(|e| e.into_inner()) = Arc::new(models);
-    }
-
-    fn record(&self) {
-        metrics::gauge!("gaitkeeper_registry_models").set(self.len() as f64);
+    fn set(&self, next: Gallery) {
+        let len = next.len();
+        // The old snapshot is dropped after the lock is released (freeing is not done under it).
+        let _previous = std::mem::replace(
+            &mut *self.snapshot.write().unwrap_or_else(|e| e.into_inner()),
+            next,
+        );
+        metrics::gauge!("gaitkeeper_registry_models").set(len as f64);
     }
 }

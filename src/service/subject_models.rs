@@ -76,7 +76,10 @@ impl Service {
                 ServiceError::NotReady(format!("model version {version} cannot be used: {e}"))
             })?;
         model.subject = subject_id.to_string();
-        self.store().activate_model(subject_id, version).await?;
+        let compact = self.compact_bytes(&model);
+        self.store()
+            .activate_model(subject_id, version, compact.as_deref())
+            .await?;
         self.register(subject_id, version, row.pipeline.clone(), model);
         self.audit(
             &who.key_id,

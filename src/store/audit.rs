@@ -23,23 +23,32 @@ pub struct AuditRow {
     pub outcome: String,
 }
 
+/// Inside a transaction (or on any connection): appends an event.
+pub(super) async fn insert_audit_on(
+    conn: &mut sqlx::AnyConnection,
+    event: &AuditRow,
+) -> Result<(), StoreError> {
+    sqlx::query(
+        "INSERT INTO audit_events (id, at, actor, action, subject_id, request_id, outcome) \
+         VALUES ($1, $2, $3, $4, $5, $6, $7)",
+    )
+    .bind(&event.id)
+    .bind(event.at)
+    .bind(&event.actor)
+    .bind(&event.action)
+    .bind(&event.subject_id)
+    .bind(&event.request_id)
+    .bind(&event.outcome)
+    .execute(conn)
+    .await?;
+    Ok(())
+}
+
 impl Store {
     /// Appends an event.
     pub async fn insert_audit(&self, event: &AuditRow) -> Result<(), StoreError> {
-        sqlx::query(
-            "INSERT INTO audit_events (id, at, actor, action, subject_id, request_id, outcome) \
-             VALUES ($1, $2, $3, $4, $5, $6, $7)",
-        )
-        .bind(&event.id)
-        .bind(event.at)
-        .bind(&event.actor)
-        .bind(&event.action)
-        .bind(&event.subject_id)
-        .bind(&event.request_id)
-        .bind(&event.outcome)
-        .execute(self.pool())
-        .await?;
-        Ok(())
+        let mut conn = self.pool().acquire().await?;
+        insert_audit_on(&mut conn, event).await
     }
 
     /// The newest events first, before time `before` (exclusive), at most `limit`.

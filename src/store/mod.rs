@@ -8,6 +8,7 @@ mod audit;
 mod bundle_keys;
 mod files;
 mod idempotency;
+mod imports;
 mod jobs;
 mod keys;
 mod models;
@@ -17,6 +18,7 @@ mod subjects;
 pub use audit::AuditRow;
 pub use bundle_keys::BundleKeyRow;
 pub use idempotency::{IdempotencyClaim, IdempotencyRow, NewClaim};
+pub use imports::{BatchError, ImportedSubject};
 pub use jobs::JobRow;
 pub use keys::KeyRow;
 pub use models::{ModelRow, ScoringRow};
@@ -84,6 +86,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         5,
         "sample content",
         include_str!("../../migrations/0005_sample_content.sql"),
+    ),
+    (
+        6,
+        "active models",
+        include_str!("../../migrations/0006_active_models.sql"),
     ),
 ];
 

@@ -21,7 +21,9 @@ pub struct ModelRow {
     pub model_json: String,
     /// The fit report, JSON.
     pub fit_report_json: String,
-    /// The compact scoring form (`CompactModel::to_bytes`), when the model has one.
+    /// The compact scoring form (`CompactModel::to_bytes`), when the model has one: written to
+    /// `active_models` while this version is active, and read back only by
+    /// [`Store::active_model`] (`None` in every other read).
     pub compact: Option<Vec<u8>>,
 }
 
@@ -49,12 +51,57 @@ fn from_row(row: &AnyRow) -> Result<ModelRow, sqlx::Error> {
         sample_ids: row.try_get("sample_ids")?,
         model_json: row.try_get("model_json")?,
         fit_report_json: row.try_get("fit_report_json")?,
-        compact: row.try_get("compact")?,
+        compact: None,
     })
 }
 
 const COLUMNS: &str =
-    "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json, compact";
+    "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json";
+
+/// Inside a transaction: records `version` as the subject's active model in `active_models`,
+/// with the pipeline of its `models` row and its compact form.
+pub(super) async fn set_active_entry(
+    conn: &mut sqlx::AnyConnection,
+    subject_id: &str,
+    version: i64,
+    compact: Option<&[u8]>,
+) -> Result<(), StoreError> {
+    sqlx::query("DELETE FROM active_models WHERE subject_id = $1")
+        .bind(subject_id)
+        .execute(&mut *conn)
+        .await?;
+    sqlx::query(
+        "INSERT INTO active_models (subject_id, version, pipeline, compact) \
+         SELECT subject_id, version, pipeline, $3 FROM models WHERE subject_id = $1 AND version = $2",
+    )
+    .bind(subject_id)
+    .bind(version)
+    .bind(compact)
+    .execute(&mut *conn)
+    .await?;
+    Ok(())
+}
+
+/// Inside a transaction: inserts one model version (not made active).
+pub(super) async fn insert_version(
+    conn: &mut sqlx::AnyConnection,
+    row: &ModelRow,
+    version: i64,
+) -> Result<(), StoreError> {
+    sqlx::query(sqlx::AssertSqlSafe(format!(
+        "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7)"
+    )))
+    .bind(&row.subject_id)
+    .bind(version)
+    .bind(row.created_at)
+    .bind(&row.pipeline)
+    .bind(&row.sample_ids)
+    .bind(&row.model_json)
+    .bind(&row.fit_report_json)
+    .execute(conn)
+    .await?;
+    Ok(())
+}
 
 impl Store {
     /// Adds a model version (numbered after the highest) and makes it active, in one transaction.
@@ -120,24 +167,13 @@ impl Store {
                 return Err(StoreError::LeaseLost);
             }
         }
-        sqlx::query(sqlx::AssertSqlSafe(format!(
-            "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8)"
-        )))
-        .bind(&row.subject_id)
-        .bind(version)
-        .bind(row.created_at)
-        .bind(&row.pipeline)
-        .bind(&row.sample_ids)
-        .bind(&row.model_json)
-        .bind(&row.fit_report_json)
-        .bind(&row.compact)
-        .execute(&mut *tx)
-        .await?;
+        insert_version(&mut tx, row, version).await?;
         sqlx::query("UPDATE subjects SET active_version = $1 WHERE id = $2")
             .bind(version)
             .bind(&row.subject_id)
             .execute(&mut *tx)
             .await?;
+        set_active_entry(&mut tx, &row.subject_id, version, row.compact.as_deref()).await?;
         self.announce(&mut tx, &row.subject_id).await?;
         tx.commit().await?;
         Ok(version)
@@ -168,16 +204,17 @@ impl Store {
     }
 
     /// The active model of every subject that has one, streamed (the registry at start-up): the
-    /// compact form, or the JSON where there is none.
+    /// compact form, or the JSON where there is none. Reads `active_models` in storage order
+    /// (not sorted), and a model row only for an entry without a compact form.
     pub fn active_scoring(
         &self,
     ) -> impl futures_util::Stream<Item = Result<ScoringRow, StoreError>> + '_ {
         use futures_util::StreamExt;
         sqlx::query(
-            "SELECT m.subject_id, m.version, m.pipeline, m.compact, \
-             CASE WHEN m.compact IS NULL THEN m.model_json ELSE NULL END AS model_json \
-             FROM models m JOIN subjects s \
-             ON s.id = m.subject_id AND s.active_version = m.version ORDER BY m.subject_id",
+            "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
+             CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM models m \
+             WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
+             FROM active_models a",
         )
         .fetch(self.pool())
         .map(|row| {
@@ -199,7 +236,7 @@ impl Store {
         version: i64,
         compact: &[u8],
     ) -> Result<(), StoreError> {
-        sqlx::query("UPDATE models SET compact = $1 WHERE subject_id = $2 AND version = $3")
+        sqlx::query("UPDATE active_models SET compact = $1 WHERE subject_id = $2 AND version = $3")
             .bind(compact)
             .bind(subject_id)
             .bind(version)
@@ -208,35 +245,43 @@ impl Store {
         Ok(())
     }
 
-    /// The active version of one subject, when it has one.
+    /// The active version of one subject, when it has one, with its compact form.
     pub async fn active_model(&self, subject_id: &str) -> Result<Option<ModelRow>, StoreError> {
         let row = sqlx::query(
             "SELECT m.subject_id, m.version, m.created_at, m.pipeline, m.sample_ids, m.model_json, \
-             m.fit_report_json, m.compact FROM models m JOIN subjects s \
-             ON s.id = m.subject_id AND s.active_version = m.version WHERE s.id = $1",
+             m.fit_report_json, a.compact FROM models m JOIN active_models a \
+             ON a.subject_id = m.subject_id AND a.version = m.version WHERE a.subject_id = $1",
         )
         .bind(subject_id)
         .fetch_optional(self.pool())
         .await?;
-        Ok(row.as_ref().map(from_row).transpose()?)
+        let Some(row) = row else {
+            return Ok(None);
+        };
+        let mut model = from_row(&row)?;
+        model.compact = row.try_get("compact")?;
+        Ok(Some(model))
     }
 
     /// `(subject id, active version)` of every subject with a model, in id order: what a
     /// replica compares with its registry to catch up on changes it may have missed.
     pub async fn active_versions(&self) -> Result<Vec<(String, i64)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT id, active_version FROM subjects WHERE active_version IS NOT NULL ORDER BY id",
-        )
-        .fetch_all(self.pool())
-        .await?;
+        let rows = sqlx::query("SELECT subject_id, version FROM active_models ORDER BY subject_id")
+            .fetch_all(self.pool())
+            .await?;
         rows.iter()
-            .map(|row| Ok((row.try_get("id")?, row.try_get("active_version")?)))
+            .map(|row| Ok((row.try_get("subject_id")?, row.try_get("version")?)))
             .collect::<Result<_, sqlx::Error>>()
             .map_err(StoreError::from)
     }
 
-    /// Makes an existing version the active one.
-    pub async fn activate_model(&self, subject_id: &str, version: i64) -> Result<(), StoreError> {
+    /// Makes an existing version the active one, with its compact form (when it has one).
+    pub async fn activate_model(
+        &self,
+        subject_id: &str,
+        version: i64,
+        compact: Option<&[u8]>,
+    ) -> Result<(), StoreError> {
         let mut tx = self.pool().begin().await?;
         let done = sqlx::query(
             "UPDATE subjects SET active_version = $1 WHERE id = $2 AND EXISTS \
@@ -250,50 +295,8 @@ impl Store {
             tx.rollback().await?;
             return Err(StoreError::NotFound);
         }
+        set_active_entry(&mut tx, subject_id, version, compact).await?;
         self.announce(&mut tx, subject_id).await?;
-        tx.commit().await?;
-        Ok(())
-    }
-
-    /// Creates a subject with its skeleton and model versions (an imported bundle), in one
-    /// transaction.
-    pub async fn import_subject(
-        &self,
-        subject: &super::NewSubject,
-        skeleton_asf: Option<&[u8]>,
-        models: &[ModelRow],
-        active_version: Option<i64>,
-    ) -> Result<(), StoreError> {
-        let mut tx = self.pool().begin().await?;
-        sqlx::query(
-            "INSERT INTO subjects (id, display_name, consent_ref, retain_until, created_at, \
-             active_version, skeleton_asf) VALUES ($1, $2, $3, $4, $5, $6, $7)",
-        )
-        .bind(&subject.id)
-        .bind(&subject.display_name)
-        .bind(&subject.consent_ref)
-        .bind(&subject.retain_until)
-        .bind(subject.created_at)
-        .bind(active_version)
-        .bind(skeleton_asf)
-        .execute(&mut *tx)
-        .await?;
-        for row in models {
-            sqlx::query(sqlx::AssertSqlSafe(format!(
-                "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7, $8)"
-            )))
-            .bind(&subject.id)
-            .bind(row.version)
-            .bind(row.created_at)
-            .bind(&row.pipeline)
-            .bind(&row.sample_ids)
-            .bind(&row.model_json)
-            .bind(&row.fit_report_json)
-            .bind(&row.compact)
-            .execute(&mut *tx)
-            .await?;
-        }
-        self.announce(&mut tx, &subject.id).await?;
         tx.commit().await?;
         Ok(())
     }

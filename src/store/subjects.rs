@@ -157,6 +157,10 @@ impl Store {
             .execute(&mut *tx)
             .await?
             .rows_affected();
+        sqlx::query("DELETE FROM active_models WHERE subject_id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
         let models = sqlx::query("DELETE FROM models WHERE subject_id = $1")
             .bind(id)
             .execute(&mut *tx)
