@@ -1,7 +1,9 @@
 //! What the server keeps and for how long: Idempotency-Key records (after auth, per key, on
 //! creating routes only, no secrets, gone with the subject, recoverable after a crash), and
-//! erasure that leaves no byte of an erased upload in the SQLite files.
+//! erasure that leaves no byte of an erased upload, model or scoring entry in the SQLite files.
 
+#[path = "support/bundles.rs"]
+mod bundles;
 #[path = "http_support.rs"]
 mod support;
 
@@ -267,6 +269,67 @@ async fn erasure_leaves_no_bytes_in_the_store_files() {
     );
     let erased = http
         .delete(server.url("/v1/subjects/e1"))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("erase");
+    assert_eq!(erased.status(), 200);
+    assert_eq!(
+        count(&store_bytes(&dir)),
+        0,
+        "nothing left while the server runs"
+    );
+    server.stop();
+    assert_eq!(count(&store_bytes(&dir)), 0, "nothing left after shutdown");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn erasure_leaves_no_model_or_scoring_entry_in_the_store_files() {
+    use gaitkeeper::service::Scoring;
+    let dir = temp_dir("erasure-models");
+    let server = Server::start(Options::new(dir.join("gaitkeeper.db")));
+    let bundle = bundles::signed(
+        &server.service,
+        &bundles::payload("m1", bundles::model_07()),
+    );
+    let imported = client()
+        .post(server.url("/v1/gallery/import"))
+        .bearer_auth(ADMIN_KEY)
+        .body(format!("{bundle}\n"))
+        .send()
+        .await
+        .expect("import");
+    assert_eq!(imported.status(), 200);
+    // The compact form (in `active_models`) and the model's JSON (in `models`): 64-byte runs of
+    // the compact bytes, and numbers of the model that no other row holds.
+    let entry = server.service.registry().get("m1").expect("registered");
+    let Scoring::Compact(compact) = &entry.scoring else {
+        panic!("a diagonal model has a compact form");
+    };
+    let bytes = compact.to_bytes();
+    let mut pieces: Vec<Vec<u8>> = bytes.chunks(64).step_by(3).map(<[u8]>::to_vec).collect();
+    let means = bundles::model_07()["hmm"]["means"].to_string();
+    pieces.extend(
+        means
+            .split(',')
+            .filter(|n| n.len() > 14)
+            .step_by(20)
+            .map(|n| n.trim_matches(|c| c == '[' || c == ']').as_bytes().to_vec()),
+    );
+    let count = |bytes: &[u8]| {
+        pieces
+            .iter()
+            .filter(|p| bytes.windows(p.len()).any(|w| w == p.as_slice()))
+            .count()
+    };
+    let before = count(&store_bytes(&dir));
+    assert!(
+        before > pieces.len() / 2 && pieces.len() > 10,
+        "the model is in the store: {before} of {}",
+        pieces.len()
+    );
+    let erased = client()
+        .delete(server.url("/v1/subjects/m1"))
         .bearer_auth(ADMIN_KEY)
         .send()
         .await

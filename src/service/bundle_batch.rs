@@ -76,15 +76,20 @@ impl Service {
             }
         };
         let mut next_item = 0;
+        // The batch checked and waiting to be stored: while one batch is written, the next is
+        // read and checked.
+        let mut pending: Option<(usize, Prepared)> = None;
         loop {
             let first = next_item;
             let mut batch = Vec::new();
             let mut bytes = 0;
+            let mut read_error = None;
             while batch.len() < IMPORT_BATCH && bytes < IMPORT_BATCH_BYTES {
                 match lines.next().await {
                     None => break,
                     Some(Err(error)) => {
-                        return Err(stopped(next_item, None, summary.imported, error));
+                        read_error = Some(error);
+                        break;
                     }
                     Some(Ok(line)) => {
                         bytes += line.len();
@@ -93,46 +98,73 @@ impl Service {
                     }
                 }
             }
-            if batch.is_empty() {
-                return Ok(summary);
-            }
-            let prepared = self
-                .prepare_batch(who, batch, allow_unsigned, request_id)
-                .await
-                .map_err(|(index, subject, error)| {
-                    stopped(first + index, subject, summary.imported, error)
-                })?;
-            let count = prepared.imported.len();
-            let _writes = self.registry_writes.lock().await;
-            match self
-                .store()
-                .import_subjects(&prepared.imported, &prepared.audit)
-                .await
-            {
-                Ok(()) => {}
-                Err(failure) => {
-                    let subject = failure
-                        .item
-                        .map(|i| prepared.imported[i].subject.id.clone());
-                    let error = match failure.source {
-                        StoreError::Conflict => ServiceError::Conflict(match &subject {
-                            Some(id) => format!("subject `{id}` exists already"),
-                            None => "a subject of the batch exists already".into(),
-                        }),
-                        other => other.into(),
-                    };
-                    return Err(stopped(
-                        first + failure.item.unwrap_or(0),
-                        subject,
-                        summary.imported,
-                        error,
-                    ));
+            let check = async {
+                if batch.is_empty() || read_error.is_some() {
+                    return None;
+                }
+                Some(
+                    self.prepare_batch(who, batch, allow_unsigned, request_id)
+                        .await,
+                )
+            };
+            let write = async {
+                match pending.take() {
+                    Some((at, prepared)) => self.store_batch(at, prepared).await.map(Some),
+                    None => Ok(None),
+                }
+            };
+            let (checked, written) = tokio::join!(check, write);
+            match written {
+                Ok(Some(count)) => {
+                    summary.imported += count;
+                    summary.batches += 1;
+                }
+                Ok(None) => {}
+                Err((item, subject, error)) => {
+                    return Err(stopped(item, subject, summary.imported, error));
                 }
             }
-            self.registry().upsert_all(prepared.entries);
-            summary.imported += count;
-            summary.batches += 1;
+            if let Some(error) = read_error {
+                return Err(stopped(next_item, None, summary.imported, error));
+            }
+            match checked {
+                None => return Ok(summary),
+                Some(Ok(prepared)) => pending = Some((first, prepared)),
+                Some(Err((index, subject, error))) => {
+                    return Err(stopped(first + index, subject, summary.imported, error));
+                }
+            }
         }
+    }
+
+    /// Stores a checked batch whose first item is `first` and registers it; its size, or the
+    /// failing item, its subject and the error.
+    async fn store_batch(
+        &self,
+        first: usize,
+        prepared: Prepared,
+    ) -> Result<usize, (usize, Option<String>, ServiceError)> {
+        let count = prepared.imported.len();
+        let _writes = self.registry_writes.lock().await;
+        if let Err(failure) = self
+            .store()
+            .import_subjects(&prepared.imported, &prepared.audit)
+            .await
+        {
+            let subject = failure
+                .item
+                .map(|i| prepared.imported[i].subject.id.clone());
+            let error = match failure.source {
+                StoreError::Conflict => ServiceError::Conflict(match &subject {
+                    Some(id) => format!("subject `{id}` exists already"),
+                    None => "a subject of the batch exists already".into(),
+                }),
+                other => other.into(),
+            };
+            return Err((first + failure.item.unwrap_or(0), subject, error));
+        }
+        self.registry().upsert_all(prepared.entries);
+        Ok(count)
     }
 
     /// Checks a batch on the CPU pool (bundles in parallel); the first bad one's index,
