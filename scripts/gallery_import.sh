@@ -31,6 +31,7 @@ rm -rf "$DATA"
 echo "writing $N bundles to $BUNDLES"
 GK_BUNDLES=$N GK_BUNDLES_OUT=$BUNDLES GK_BUNDLE_KEY=$BUNDLE_KEY "$BENCH"
 echo "bundles: $(du -h "$BUNDLES" | cut -f1) ($(( $(stat -c %s "$BUNDLES") / N )) bytes each)"
+rm -f "$WORK"/answer-*
 
 PID=
 start() {
@@ -53,19 +54,21 @@ cold() {
 trap 'kill $PID 2>/dev/null || true' EXIT
 
 start
-split -l "$PER" -d -a 4 "$BUNDLES" "$WORK/part-$N-"
 began=$(date +%s.%N)
 done_count=0
-for part in "$WORK"/part-$N-*; do
-    lines=$(wc -l <"$part")
+while [ "$done_count" -lt "$N" ]; do
+    first=$(( done_count + 1 )); last=$(( done_count + PER ))
     t0=$(date +%s.%N)
-    curl -sS --fail-with-body -H "Authorization: Bearer $ADMIN" -H 'content-type: application/x-ndjson' \
-        --data-binary @"$part" "$URL/v1/gallery/import" >"$WORK/answer-$N.json"
+    # One request of lines first..last, streamed from the file (no copy on disk).
+    sed -n "${first},${last}p;${last}q" "$BUNDLES" |
+        curl -sS --fail-with-body -H "Authorization: Bearer $ADMIN" \
+            -H 'content-type: application/x-ndjson' -T - -X POST "$URL/v1/gallery/import" \
+            >"$WORK/answer-$N.json"
     t1=$(date +%s.%N)
+    lines=$(( (last > N ? N : last) - done_count ))
     done_count=$(( done_count + lines ))
     printf '  %6d subjects imported (this request: %d at %.0f/s)\n' "$done_count" "$lines" \
         "$(echo "$lines / ($t1 - $t0)" | bc -l)"
-    rm "$part"
 done
 IMPORT_S=$(echo "$(date +%s.%N) - $began" | bc)
 stop
