@@ -64,6 +64,20 @@ impl DurationModel {
             .clamp(2.0, MAX_STATE_FRAMES as f64) as usize
     }
 
+    /// Draws a duration within the observed runs (`min_frames` to `max_frames`, at least 2 and at
+    /// most `cap` frames): for whole cycles, whose observed range is the subject's own tempo range.
+    pub fn sample_observed<R: Rng + ?Sized>(&self, rng: &mut R, cap: usize) -> usize {
+        let z: f64 = StandardNormal.sample(rng);
+        let frames = (self.log_mean + self.log_sd * z).exp();
+        let cap = cap.max(2) as f64;
+        let low = (self.min_frames as f64).clamp(2.0, cap);
+        let high = (self.max_frames as f64).clamp(low, cap);
+        if frames.is_nan() {
+            return low.round() as usize;
+        }
+        frames.clamp(low, high).round() as usize
+    }
+
     /// Draws a duration, kept within 0.8x the shortest and 1.2x the longest observed run, and
     /// never longer than [`MAX_STATE_FRAMES`] whatever the model says.
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> usize {
@@ -97,6 +111,18 @@ mod tests {
             DurationModel::from_self_transition(0.97).median_frames(),
             33
         );
+    }
+
+    #[test]
+    fn observed_samples_never_leave_the_observed_range() {
+        let model = DurationModel::fit(&[100, 110, 130]).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let draws: Vec<usize> = (0..500)
+            .map(|_| model.sample_observed(&mut rng, 10_000))
+            .collect();
+        assert!(draws.iter().all(|d| (100..=130).contains(d)), "{draws:?}");
+        assert!(draws.iter().any(|&d| d != draws[0]));
+        assert_eq!(model.sample_observed(&mut rng, 50), 50);
     }
 
     #[test]

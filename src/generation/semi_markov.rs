@@ -1,7 +1,11 @@
 //! Our generator: explicit state durations, a smooth phase-aligned cycle, root motion integrated in
 //! the heading frame, seeded per-cycle variety, footskate cleanup; the clip loops without a seam.
 //!
-//! 1. Each state's duration is drawn from its fitted distribution, cycle by cycle; the state
+//! 1. Each cycle's duration is drawn from the subject's complete training cycles (within their
+//!    observed range) and split over the states in proportion to their median durations: the
+//!    spread of single state runs is mostly the alignment's boundary jitter, which makes no limb
+//!    faster in a real walk, so only the tempo varies from cycle to cycle. (Models without cycle
+//!    durations draw each state's duration from its own distribution.) The state
 //!    boundaries become phase anchors and a monotone cubic gives a smooth phase for every frame
 //!    (periodic over the whole clip, so the last frame leads into the first).
 //! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
@@ -19,11 +23,41 @@ use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
+use super::style_bounds::MAX_STATE_FRAMES;
 use crate::mocap::{MotionLayout, axis_rotation};
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+
+/// `frames` split over the states of a cycle in proportion to `shares` (each state at least 2
+/// frames, the boundaries rounded from the cumulative shares so the lengths add up).
+fn split_cycle(frames: usize, shares: &[f64]) -> Vec<usize> {
+    let mut shares: Vec<f64> = shares
+        .iter()
+        .map(|s| if s.is_finite() { s.max(0.0) } else { 0.0 })
+        .collect();
+    if shares.iter().sum::<f64>() <= 0.0 {
+        shares.iter_mut().for_each(|s| *s = 1.0);
+    }
+    let total: f64 = shares.iter().sum();
+    let k = shares.len();
+    let frames = frames.max(2 * k);
+    let mut out = Vec::with_capacity(k);
+    let (mut cumulative, mut previous) = (0.0, 0usize);
+    for (i, share) in shares.iter().enumerate() {
+        cumulative += share;
+        let boundary = if i + 1 == k {
+            frames
+        } else {
+            ((frames as f64 * cumulative / total).round() as usize)
+                .clamp(previous + 2, frames - 2 * (k - 1 - i))
+        };
+        out.push(boundary - previous);
+        previous = boundary;
+    }
+    out
+}
 
 fn root_position(writer: &RootWriter, frame: &[f64]) -> Vector3<f64> {
     writer.position(frame)
@@ -46,13 +80,25 @@ pub fn generate(
     let n_cycles = options.cycles;
     // 1. Durations and phase.
     let mut lengths = Vec::with_capacity(n_cycles * k);
+    let shares: Vec<f64> = style
+        .state_order
+        .iter()
+        .map(|&state| style.durations[state].log_mean.exp())
+        .collect();
     for _ in 0..n_cycles {
-        for &state in &style.state_order {
-            lengths.push(style.durations[state].sample(&mut rng));
+        match &style.cycle_duration {
+            Some(cycle) => {
+                let frames = cycle.sample_observed(&mut rng, k * MAX_STATE_FRAMES);
+                lengths.extend(split_cycle(frames, &shares));
+            }
+            None => {
+                for &state in &style.state_order {
+                    lengths.push(style.durations[state].sample(&mut rng));
+                }
+            }
         }
     }
     let total: usize = lengths.iter().sum();
-    options.check_length(total)?;
     let m = lengths.len();
     let mut anchor_t = Vec::with_capacity(m + 2 * k + 1);
     let mut anchor_phase = Vec::with_capacity(m + 2 * k + 1);
@@ -172,4 +218,17 @@ pub fn generate(
         cycle_starts,
         frames,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cycle_splits_in_proportion_and_adds_up() {
+        assert_eq!(split_cycle(100, &[1.0, 1.0, 2.0]), vec![25, 25, 50]);
+        assert_eq!(split_cycle(10, &[1.0, 0.0, 1.0]), vec![5, 2, 3]);
+        assert_eq!(split_cycle(3, &[1.0, 1.0]), vec![2, 2]);
+        assert_eq!(split_cycle(9, &[f64::NAN, -1.0]), vec![5, 4]);
+    }
 }

@@ -55,6 +55,10 @@ pub struct GaitStyle {
     pub state_order: Vec<usize>,
     /// Duration of each state (indexed by state, not by cycle position).
     pub durations: Vec<DurationModel>,
+    /// Duration of a whole cycle: the complete training cycles (every state once, in cycle
+    /// order). Absent in models from before it was learnt, or with fewer than two such cycles.
+    #[serde(default)]
+    pub cycle_duration: Option<DurationModel>,
     /// Mean cycle: the joint angles (feature layout, degrees) then [`ROOT_CHANNELS`].
     pub cycle: FourierSeries,
     /// Each complete training cycle's joint-angle deviation from the mean.
@@ -143,6 +147,7 @@ impl GaitStyle {
             position[s] = p;
         }
         let mut runs_by_state: Vec<Vec<usize>> = vec![Vec::new(); k];
+        let mut cycle_lengths = Vec::new();
         let mut aligned = Aligned {
             phases: Vec::new(),
             rows: Vec::new(),
@@ -165,6 +170,7 @@ impl GaitStyle {
             for &(state, _, length) in runs.iter().skip(1).rev().skip(1) {
                 runs_by_state[state].push(length);
             }
+            cycle_lengths.extend(complete_cycles(&runs, &position));
             // Anchors at the start of every run after the first.
             let mut anchor_t = Vec::new();
             let mut anchor_phase = Vec::new();
@@ -258,9 +264,15 @@ impl GaitStyle {
             first_motion,
             paper_state_frames(hmm).iter().sum(),
         );
+        let cycle_duration = if cycle_lengths.len() >= 2 {
+            DurationModel::fit(&cycle_lengths)
+        } else {
+            None
+        };
         Ok(GaitStyle {
             state_order: order,
             durations,
+            cycle_duration,
             cycle,
             cycle_deviations,
             angle_range,
@@ -316,6 +328,18 @@ fn limit_shares(
             (share(below), share(above))
         })
         .collect())
+}
+
+/// Frames of each complete cycle among `runs`: `K` consecutive complete runs (neither the first
+/// nor the last run of the walk) whose states are cycle positions `0, 1, …, K − 1`.
+fn complete_cycles(runs: &[(usize, usize, usize)], position: &[usize]) -> Vec<usize> {
+    let k = position.len();
+    let inner = runs.get(1..runs.len().saturating_sub(1)).unwrap_or(&[]);
+    inner
+        .windows(k)
+        .filter(|w| w.iter().enumerate().all(|(p, run)| position[run.0] == p))
+        .map(|w| w.iter().map(|run| run.2).sum())
+        .collect()
 }
 
 /// `(state, first frame, length)` of each run of equal states.

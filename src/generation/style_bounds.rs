@@ -2,6 +2,7 @@
 //! every style that comes from outside (a model file, an imported bundle) before it can reach an
 //! allocation or a loop. [`GaitStyle::validate`] refuses anything else.
 
+use super::durations::DurationModel;
 use super::error::GenerationError;
 use super::phase::FourierSeries;
 use super::style::{GaitStyle, MEAN_HARMONICS, RESIDUAL_HARMONICS, ROOT_CHANNELS};
@@ -91,6 +92,40 @@ fn check_series(
     Ok(())
 }
 
+/// A duration model whose runs lie between 1 and `longest` frames, with its log-normal inside them.
+fn check_duration(
+    field: &str,
+    duration: &DurationModel,
+    longest: usize,
+    frame_rate_hz: f64,
+) -> Result<(), GenerationError> {
+    if !(1..=longest).contains(&duration.min_frames)
+        || !(duration.min_frames..=longest).contains(&duration.max_frames)
+    {
+        return Err(implausible(
+            field,
+            format!(
+                "min_frames {} and max_frames {} must satisfy 1 <= min <= max <= {longest} \
+                 ({MAX_STATE_SECONDS} s at {frame_rate_hz} Hz)",
+                duration.min_frames, duration.max_frames
+            ),
+        ));
+    }
+    let (low, high) = (
+        (duration.min_frames as f64).ln() - 1e-9,
+        (duration.max_frames as f64).ln() + 1e-9,
+    );
+    within(&format!("{field}.log_mean"), duration.log_mean, low, high)?;
+    within(&format!("{field}.log_sd"), duration.log_sd, 0.0, MAX_LOG_SD)?;
+    if duration.runs > MAX_RUNS {
+        return Err(implausible(
+            format!("{field}.runs"),
+            format!("{} exceeds {MAX_RUNS}", duration.runs),
+        ));
+    }
+    Ok(())
+}
+
 impl GaitStyle {
     /// Checks that the style is one learning could have produced for an HMM of `n_states`
     /// states over `channels` joint angles: every shape consistent, the state order a
@@ -126,31 +161,15 @@ impl GaitStyle {
         let longest =
             ((MAX_STATE_SECONDS * self.frame_rate_hz).round() as usize).clamp(1, MAX_STATE_FRAMES);
         for (state, duration) in self.durations.iter().enumerate() {
-            let field = format!("durations[{state}]");
-            if !(1..=longest).contains(&duration.min_frames)
-                || !(duration.min_frames..=longest).contains(&duration.max_frames)
-            {
-                return Err(implausible(
-                    &field,
-                    format!(
-                        "min_frames {} and max_frames {} must satisfy 1 <= min <= max <= {longest} \
-                         ({MAX_STATE_SECONDS} s at {} Hz)",
-                        duration.min_frames, duration.max_frames, self.frame_rate_hz
-                    ),
-                ));
-            }
-            let (low, high) = (
-                (duration.min_frames as f64).ln() - 1e-9,
-                (duration.max_frames as f64).ln() + 1e-9,
-            );
-            within(&format!("{field}.log_mean"), duration.log_mean, low, high)?;
-            within(&format!("{field}.log_sd"), duration.log_sd, 0.0, MAX_LOG_SD)?;
-            if duration.runs > MAX_RUNS {
-                return Err(implausible(
-                    format!("{field}.runs"),
-                    format!("{} exceeds {MAX_RUNS}", duration.runs),
-                ));
-            }
+            check_duration(
+                &format!("durations[{state}]"),
+                duration,
+                longest,
+                self.frame_rate_hz,
+            )?;
+        }
+        if let Some(cycle) = &self.cycle_duration {
+            check_duration("cycle_duration", cycle, longest, self.frame_rate_hz)?;
         }
         let root = |c: usize| {
             if c < channels {
