@@ -153,9 +153,9 @@ impl GaitStyle {
             rows: Vec::new(),
             cycle_of: Vec::new(),
         };
-        let mut toes = Vec::new();
-        let mut cycle_base = 0i64;
-        for &(skeleton, motion, raw) in walks {
+        // First the state runs of every walk: their durations shape the phase of every cycle.
+        let mut walk_runs = Vec::with_capacity(walks.len());
+        for &(_, motion, raw) in walks {
             if raw.ncols() != d || raw.nrows() != motion.frames() {
                 return Err(GenerationError::Inconsistent(format!(
                     "features are {}x{}, motion has {} frames and the layout {d} channels",
@@ -165,12 +165,23 @@ impl GaitStyle {
                 )));
             }
             let z = normalisation.apply(raw)?;
-            let states = hmm.decode(&z)?.states;
-            let runs = runs_of(&states);
+            let runs = runs_of(&hmm.decode(&z)?.states);
             for &(state, _, length) in runs.iter().skip(1).rev().skip(1) {
                 runs_by_state[state].push(length);
             }
             cycle_lengths.extend(complete_cycles(&runs, &position));
+            walk_runs.push(runs);
+        }
+        let durations: Vec<DurationModel> = (0..k)
+            .map(|s| {
+                DurationModel::fit(&runs_by_state[s])
+                    .unwrap_or_else(|| DurationModel::from_self_transition(hmm.transmat()[(s, s)]))
+            })
+            .collect();
+        let shares: Vec<f64> = order.iter().map(|&s| durations[s].log_mean.exp()).collect();
+        let mut toes = Vec::new();
+        let mut cycle_base = 0i64;
+        for (&(skeleton, motion, raw), runs) in walks.iter().zip(&walk_runs) {
             // Anchors at the start of every run after the first.
             let mut anchor_t = Vec::new();
             let mut anchor_phase = Vec::new();
@@ -188,6 +199,7 @@ impl GaitStyle {
             if anchor_t.len() < 2 {
                 continue;
             }
+            even_out_cycles(&mut anchor_t, &anchor_phase, &shares);
             let kin = Kinematics::new(skeleton, &motion.layout);
             let legs = Legs::find(skeleton)?;
             let poses: Vec<_> = motion
@@ -243,12 +255,6 @@ impl GaitStyle {
             || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
         )?;
         let cycle_deviations = deviations(&aligned, &cycle, d);
-        let durations = (0..k)
-            .map(|s| {
-                DurationModel::fit(&runs_by_state[s])
-                    .unwrap_or_else(|| DurationModel::from_self_transition(hmm.transmat()[(s, s)]))
-            })
-            .collect();
         let angle_range = (0..d)
             .map(|c| {
                 let values: Vec<f64> = walks
@@ -328,6 +334,36 @@ fn limit_shares(
             (share(below), share(above))
         })
         .collect())
+}
+
+/// Moves the anchors inside each complete cycle (between two anchors a whole phase apart) to the
+/// cycle's start plus its length times the cumulative `shares` of the states before them, the
+/// phase model generation uses: single state boundaries jitter by frames (adjacent runs are
+/// anti-correlated), and a jittered phase blurs the mean cycle and modulates the root's speed.
+fn even_out_cycles(anchor_t: &mut [f64], anchor_phase: &[f64], shares: &[f64]) {
+    let k = shares.len();
+    let total: f64 = shares.iter().sum();
+    if k == 0 || !total.is_finite() || total <= 0.0 {
+        return;
+    }
+    let cumulative: Vec<f64> = (0..=k)
+        .map(|p| shares[..p].iter().sum::<f64>() / total)
+        .collect();
+    let step = |i: usize| (anchor_phase[i] * k as f64).round() as i64;
+    let starts: Vec<usize> = (0..anchor_t.len())
+        .filter(|&i| step(i).rem_euclid(k as i64) == 0)
+        .collect();
+    for pair in starts.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if step(b) - step(a) != k as i64 {
+            continue;
+        }
+        let (t0, t1) = (anchor_t[a], anchor_t[b]);
+        for (i, t) in anchor_t.iter_mut().enumerate().take(b).skip(a + 1) {
+            let position = (step(i) - step(a)).clamp(0, k as i64) as usize;
+            *t = t0 + (t1 - t0) * cumulative[position];
+        }
+    }
 }
 
 /// Frames of each complete cycle among `runs`: `K` consecutive complete runs (neither the first

@@ -21,8 +21,8 @@ pub use cycles::{
 pub use distribution::{Pca, diversity, frechet_distance};
 pub use limits::{LimitMetrics, Violations, asf_limits, quantile, violations};
 pub use motion::{
-    AngularSpeed, JointSpeed, MotionMetrics, RootSpeed, WATCHED_JOINTS, joint_speed,
-    motion_metrics, rom_spread, watched_joints,
+    AngularSpeed, JointSpeed, MotionMetrics, ROM_SMOOTHING_S, RootSpeed, WATCHED_JOINTS,
+    gaussian_smooth, joint_speed, motion_metrics, rom_spread, watched_joints,
 };
 pub use smoothness::{JerkMetrics, SeamMetrics, jerk, median_step, seam};
 pub use two_sample::{

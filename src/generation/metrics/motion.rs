@@ -65,7 +65,8 @@ pub struct MotionMetrics {
     pub max_step_m: f64,
     /// Angular speed of every joint angle.
     pub angular_speeds: Vec<AngularSpeed>,
-    /// Range of motion of every joint angle (`channels` order) in each gait cycle (degrees).
+    /// Range of motion of every joint angle (`channels` order) in each gait cycle (degrees), after
+    /// [`ROM_SMOOTHING_S`] of smoothing.
     pub cycle_rom_deg: Vec<Vec<f64>>,
 }
 
@@ -91,6 +92,36 @@ pub fn joint_speed(positions: &[Vec<Vector3<f64>>], joint: usize, frame_rate_hz:
             (b > a).then(|| {
                 (positions[b][joint] - positions[a][joint]).norm() * frame_rate_hz / (b - a) as f64
             })
+        })
+        .collect()
+}
+
+/// Gaussian smoothing of the angles before their per-cycle range is taken (s): a range (largest
+/// minus smallest) is an extreme value, and capture jitter of one frame widens it by several of
+/// its deviations. In the CMU walks what the mean cycle and each cycle's deviation leave of a hand
+/// or thumb angle is that jitter (no correlation left 0.05 s later; 07's `rhand rz`: 2.7° per
+/// frame, half of the angle's variance). A σ of 1/60 s passes 3 Hz at 95% and 5 Hz at 87%.
+pub const ROM_SMOOTHING_S: f64 = 1.0 / 60.0;
+
+/// `values` smoothed by a Gaussian of `sigma` samples (edges held); unchanged below 0.1 sample.
+pub fn gaussian_smooth(values: &[f64], sigma: f64) -> Vec<f64> {
+    let n = values.len();
+    if n == 0 || sigma.is_nan() || sigma < 0.1 {
+        return values.to_vec();
+    }
+    let radius = (3.0 * sigma).ceil().min(n as f64) as isize;
+    let kernel: Vec<f64> = (-radius..=radius)
+        .map(|i| (-0.5 * (i as f64 / sigma).powi(2)).exp())
+        .collect();
+    let total: f64 = kernel.iter().sum();
+    (0..n as isize)
+        .map(|t| {
+            kernel
+                .iter()
+                .zip(-radius..=radius)
+                .map(|(k, i)| k * values[(t + i).clamp(0, n as isize - 1) as usize])
+                .sum::<f64>()
+                / total
         })
         .collect()
 }
@@ -151,17 +182,24 @@ pub fn motion_metrics(
             }
         })
         .collect();
+    let smoothed: Vec<Vec<f64>> = channels
+        .iter()
+        .map(|&c| {
+            let track: Vec<f64> = frames.iter().map(|f| f[c]).collect();
+            gaussian_smooth(&track, ROM_SMOOTHING_S * frame_rate_hz)
+        })
+        .collect();
     let cycle_rom_deg = cycles
         .iter()
         .filter(|(a, b)| a < b && *b <= frames.len())
         .map(|&(a, b)| {
-            channels
+            smoothed
                 .iter()
-                .map(|&c| {
-                    let (lo, hi) = frames[a..b]
+                .map(|track| {
+                    let (lo, hi) = track[a..b]
                         .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), f| {
-                            (lo.min(f[c]), hi.max(f[c]))
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                            (lo.min(v), hi.max(v))
                         });
                     hi - lo
                 })
@@ -213,6 +251,27 @@ mod tests {
         assert!((speed[3] - 1.0).abs() < 1e-9);
         assert!((speed[10] - 3.0).abs() < 1e-9);
         assert!((angle_step(179.0, -179.0) - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn smoothing_keeps_a_slow_swing_and_removes_frame_jitter() {
+        let rate = 120.0;
+        let swing: Vec<f64> = (0..240)
+            .map(|t| 20.0 * (std::f64::consts::TAU * t as f64 / rate).sin())
+            .collect();
+        let jittered: Vec<f64> = swing
+            .iter()
+            .enumerate()
+            .map(|(t, v)| v + if t % 2 == 0 { 3.0 } else { -3.0 })
+            .collect();
+        let range = |v: &[f64]| {
+            v.iter().copied().fold(f64::MIN, f64::max) - v.iter().copied().fold(f64::MAX, f64::min)
+        };
+        let sigma = ROM_SMOOTHING_S * rate;
+        assert!((range(&gaussian_smooth(&swing, sigma)) - 40.0).abs() < 0.5);
+        assert!(range(&jittered) > 45.0);
+        assert!((range(&gaussian_smooth(&jittered, sigma)) - 40.0).abs() < 1.0);
+        assert_eq!(gaussian_smooth(&swing, f64::NAN), swing);
     }
 
     #[test]
