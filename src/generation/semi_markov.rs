@@ -11,7 +11,9 @@
 //! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
 //!    random mixture of the training cycles' deviations) blended smoothly into the next cycle's
 //!    (the last cycle blends into the first), then softly clamped into the subject's range ([`super::joint_range`]).
-//! 3. The root's height and tilt come from the cycle; its heading-frame velocity and turn rate
+//! 3. The root's height and tilt come from the cycle, with the same mixture of the training cycles'
+//!    root deviations (so the body's bob, sway and speed vary with the limbs); its heading-frame
+//!    velocity and turn rate
 //!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
@@ -23,6 +25,7 @@ use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
+use super::style::ROOT_VARIED;
 use super::style_bounds::MAX_STATE_FRAMES;
 use crate::mocap::{MotionLayout, axis_rotation};
 use nalgebra::Vector3;
@@ -127,10 +130,16 @@ pub fn generate(
                 .collect()
         })
         .collect();
+    // Joint angles, then the varied root channels (zero for models without root deviations).
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
-        let mut out = vec![0.0; d];
+        let mut out = vec![0.0; d + ROOT_VARIED];
         for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
             for (o, v) in out.iter_mut().zip(series.eval(p)) {
+                *o += w * v;
+            }
+        }
+        for (w, series) in weights[cycle].iter().zip(&style.root_deviations) {
+            for (o, v) in out[d..].iter_mut().zip(series.eval(p)) {
                 *o += w * v;
             }
         }
@@ -152,14 +161,25 @@ pub fn generate(
         if cycle_starts.len() <= cycle {
             cycle_starts.push(f);
         }
-        let values = style.cycle.eval(p);
+        // A blend of two independent deviations that keeps their variance: weights (1 − s, s)
+        // over their root-sum-square (a plain average would halve it mid-cycle, pulling every
+        // generated cycle towards the mean).
         let s = p * p * (3.0 - 2.0 * p);
+        let norm = ((1.0 - s).powi(2) + s * s).sqrt();
         let here = deviation(cycle, p);
         let next = deviation((cycle + 1) % n_cycles, p);
+        let blend: Vec<f64> = here
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| ((1.0 - s) * a + s * b) / norm)
+            .collect();
+        let mut values = style.cycle.eval(p);
+        for (v, b) in values.iter_mut().zip(&blend) {
+            *v += b;
+        }
         let mut frame = vec![0.0; layout.width()];
         for (c, &index) in indices.iter().enumerate() {
-            let value = values[c] + (1.0 - s) * here[c] + s * next[c];
-            frame[index] = ranges.clamp(index, value + ranges.offset(index));
+            frame[index] = ranges.clamp(index, values[c] + ranges.offset(index));
         }
         // 3. Root.
         let tilt = Vector3::new(values[d + 1], values[d + 2], values[d + 3]);
@@ -173,7 +193,8 @@ pub fn generate(
         );
         let rate = phase[f + 1] - phase[f];
         let mid = style.cycle.eval((p + rate / 2.0).rem_euclid(1.0));
-        let local = Vector3::new(mid[d + 4] * rate, 0.0, mid[d + 5] * rate);
+        let travel = |c: usize| mid[c] + blend[c];
+        let local = Vector3::new(travel(d + 4) * rate, 0.0, travel(d + 5) * rate);
         position += axis_rotation(1, psi) * local;
         psi += (mid[d + 6] - mean_turn) * rate;
         frames.push(frame);

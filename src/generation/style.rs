@@ -25,6 +25,8 @@ use serde::{Deserialize, Serialize};
 pub const MEAN_HARMONICS: usize = 8;
 /// Harmonics of a cycle's deviation from the mean.
 pub const RESIDUAL_HARMONICS: usize = 3;
+/// Root channels that vary from cycle to cycle ([`GaitStyle::root_deviations`]).
+pub const ROOT_VARIED: usize = 6;
 /// Root channels appended after the joint angles in [`GaitStyle::cycle`].
 pub const ROOT_CHANNELS: [&str; 7] = [
     "height_m",
@@ -63,6 +65,11 @@ pub struct GaitStyle {
     pub cycle: FourierSeries,
     /// Each complete training cycle's joint-angle deviation from the mean.
     pub cycle_deviations: Vec<FourierSeries>,
+    /// The same cycles' deviations of the root: its height, tilt and heading-frame travel (the
+    /// first [`ROOT_VARIED`] of [`ROOT_CHANNELS`]; the turn is left out so the walk runs straight).
+    /// One per entry of `cycle_deviations`; empty in models from before it was learnt.
+    #[serde(default)]
+    pub root_deviations: Vec<FourierSeries>,
     /// 0.5th and 99.5th percentile of each joint angle in the training walks (feature order).
     pub angle_range: Vec<(f64, f64)>,
     /// Share of training samples of each joint angle (feature order) below its ASF lower limit and
@@ -254,7 +261,7 @@ impl GaitStyle {
         let cycle = FourierSeries::fit(&aligned.phases, &aligned.rows, MEAN_HARMONICS).ok_or_else(
             || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
         )?;
-        let cycle_deviations = deviations(&aligned, &cycle, d);
+        let (cycle_deviations, root_deviations) = deviations(&aligned, &cycle, d);
         let angle_range = (0..d)
             .map(|c| {
                 let values: Vec<f64> = walks
@@ -281,6 +288,7 @@ impl GaitStyle {
             cycle_duration,
             cycle,
             cycle_deviations,
+            root_deviations,
             angle_range,
             limit_shares,
             ground_m: quantile(&toes, 0.05),
@@ -390,8 +398,15 @@ fn runs_of(states: &[usize]) -> Vec<(usize, usize, usize)> {
     runs
 }
 
-fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<FourierSeries> {
-    let mut out = Vec::new();
+/// Each complete cycle's deviation from the mean cycle (a low-order series): of the joint angles,
+/// and of the first [`ROOT_VARIED`] root channels.
+fn deviations(
+    aligned: &Aligned,
+    cycle: &FourierSeries,
+    d: usize,
+) -> (Vec<FourierSeries>, Vec<FourierSeries>) {
+    let (mut joints, mut root) = (Vec::new(), Vec::new());
+    let width = d + ROOT_VARIED;
     let mut start = 0;
     while start < aligned.rows.len() {
         let id = aligned.cycle_of[start];
@@ -403,22 +418,27 @@ fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<Fourier
         let covered = phases.iter().copied().fold(f64::INFINITY, f64::min) < 0.05
             && phases.iter().copied().fold(0.0, f64::max) > 0.95;
         // Generation mixes every deviation into every frame: keep their number bounded.
-        if covered && end - start >= 40 && out.len() < MAX_CYCLE_DEVIATIONS {
+        if covered && end - start >= 40 && joints.len() < MAX_CYCLE_DEVIATIONS {
             let residual: Vec<Vec<f64>> = phases
                 .iter()
                 .zip(&aligned.rows[start..end])
                 .map(|(p, row)| {
                     let mean = cycle.eval(*p);
-                    (0..d).map(|c| row[c] - mean[c]).collect()
+                    (0..width).map(|c| row[c] - mean[c]).collect()
                 })
                 .collect();
-            if let Some(series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
-                out.push(series);
+            if let Some(mut series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
+                let root_part = series.coefficients.split_off(d);
+                root.push(FourierSeries {
+                    harmonics: series.harmonics,
+                    coefficients: root_part,
+                });
+                joints.push(series);
             }
         }
         start = end;
     }
-    out
+    (joints, root)
 }
 
 fn paper_root(skeleton: &Skeleton, motion: &Motion, cycle_frames: usize) -> PaperRoot {

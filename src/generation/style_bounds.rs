@@ -5,7 +5,7 @@
 use super::durations::DurationModel;
 use super::error::GenerationError;
 use super::phase::FourierSeries;
-use super::style::{GaitStyle, MEAN_HARMONICS, RESIDUAL_HARMONICS, ROOT_CHANNELS};
+use super::style::{GaitStyle, MEAN_HARMONICS, RESIDUAL_HARMONICS, ROOT_CHANNELS, ROOT_VARIED};
 
 /// Longest state a style may hold, in seconds (a whole gait cycle takes about one).
 pub const MAX_STATE_SECONDS: f64 = 10.0;
@@ -201,6 +201,27 @@ impl GaitStyle {
                 RESIDUAL_HARMONICS,
                 channels,
                 &|_| MAX_ABS_ANGLE_DEG,
+            )?;
+        }
+        if !self.root_deviations.is_empty()
+            && self.root_deviations.len() != self.cycle_deviations.len()
+        {
+            return Err(implausible(
+                "root_deviations",
+                format!(
+                    "{} root deviations for {} cycle deviations",
+                    self.root_deviations.len(),
+                    self.cycle_deviations.len()
+                ),
+            ));
+        }
+        for (i, series) in self.root_deviations.iter().enumerate() {
+            check_series(
+                &format!("root_deviations[{i}]"),
+                series,
+                RESIDUAL_HARMONICS,
+                ROOT_VARIED,
+                &|_| MAX_ABS_ROOT,
             )?;
         }
         if self.angle_range.len() != channels {
