@@ -1,5 +1,6 @@
 //! Generated walks judged the way a viewer judges them, on real walks of the subjects whose
-//! generated walks used to snap their feet and surge (16 and 35): toe speeds, root speed and
+//! generated walks used to snap their feet and surge (16 and 35) and of 07, whose swing was too
+//! fast while single state durations were drawn on their own: toe speeds, root speed and
 //! per-frame steps within 1.2x the real maximum, skating within 1.5x real, no deeper penetration
 //! than real, and a two-sample test that cannot tell them from real walks much better than chance.
 //! The cleanup never moves the root and never makes a foot faster than the uncleaned walk's.
@@ -143,6 +144,11 @@ fn assert_viewer_bounds(subject: &str, two_sample_at_most: f64) {
 #[test]
 fn subject_35_walks_within_the_viewer_bounds() {
     assert_viewer_bounds("35", 0.72);
+}
+
+#[test]
+fn subject_07_walks_within_the_viewer_bounds() {
+    assert_viewer_bounds("07", 0.70);
 }
 
 #[test]
