@@ -1,13 +1,19 @@
 //! Our generator: explicit state durations, a smooth phase-aligned cycle, root motion integrated in
 //! the heading frame, seeded per-cycle variety, footskate cleanup; the clip loops without a seam.
 //!
-//! 1. Each state's duration is drawn from its fitted distribution, cycle by cycle; the state
+//! 1. Each cycle's duration is drawn from the subject's complete training cycles (within their
+//!    observed range) and split over the states in proportion to their median durations: the
+//!    spread of single state runs is mostly the alignment's boundary jitter, which makes no limb
+//!    faster in a real walk, so only the tempo varies from cycle to cycle. (Models without cycle
+//!    durations draw each state's duration from its own distribution.) The state
 //!    boundaries become phase anchors and a monotone cubic gives a smooth phase for every frame
 //!    (periodic over the whole clip, so the last frame leads into the first).
 //! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
 //!    random mixture of the training cycles' deviations) blended smoothly into the next cycle's
 //!    (the last cycle blends into the first), then softly clamped into the subject's range ([`super::joint_range`]).
-//! 3. The root's height and tilt come from the cycle; its heading-frame velocity and turn rate
+//! 3. The root's height and tilt come from the cycle, with the same mixture of the training cycles'
+//!    root deviations (so the body's bob, sway and speed vary with the limbs); its heading-frame
+//!    velocity and turn rate
 //!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
@@ -19,11 +25,42 @@ use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
+use super::style::ROOT_VARIED;
+use super::style_bounds::MAX_STATE_FRAMES;
 use crate::mocap::{MotionLayout, axis_rotation};
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+
+/// `frames` split over the states of a cycle in proportion to `shares` (each state at least 2
+/// frames, the boundaries rounded from the cumulative shares so the lengths add up).
+fn split_cycle(frames: usize, shares: &[f64]) -> Vec<usize> {
+    let mut shares: Vec<f64> = shares
+        .iter()
+        .map(|s| if s.is_finite() { s.max(0.0) } else { 0.0 })
+        .collect();
+    if shares.iter().sum::<f64>() <= 0.0 {
+        shares.iter_mut().for_each(|s| *s = 1.0);
+    }
+    let total: f64 = shares.iter().sum();
+    let k = shares.len();
+    let frames = frames.max(2 * k);
+    let mut out = Vec::with_capacity(k);
+    let (mut cumulative, mut previous) = (0.0, 0usize);
+    for (i, share) in shares.iter().enumerate() {
+        cumulative += share;
+        let boundary = if i + 1 == k {
+            frames
+        } else {
+            ((frames as f64 * cumulative / total).round() as usize)
+                .clamp(previous + 2, frames - 2 * (k - 1 - i))
+        };
+        out.push(boundary - previous);
+        previous = boundary;
+    }
+    out
+}
 
 fn root_position(writer: &RootWriter, frame: &[f64]) -> Vector3<f64> {
     writer.position(frame)
@@ -46,13 +83,25 @@ pub fn generate(
     let n_cycles = options.cycles;
     // 1. Durations and phase.
     let mut lengths = Vec::with_capacity(n_cycles * k);
+    let shares: Vec<f64> = style
+        .state_order
+        .iter()
+        .map(|&state| style.durations[state].log_mean.exp())
+        .collect();
     for _ in 0..n_cycles {
-        for &state in &style.state_order {
-            lengths.push(style.durations[state].sample(&mut rng));
+        match &style.cycle_duration {
+            Some(cycle) => {
+                let frames = cycle.sample_observed(&mut rng, k * MAX_STATE_FRAMES);
+                lengths.extend(split_cycle(frames, &shares));
+            }
+            None => {
+                for &state in &style.state_order {
+                    lengths.push(style.durations[state].sample(&mut rng));
+                }
+            }
         }
     }
     let total: usize = lengths.iter().sum();
-    options.check_length(total)?;
     let m = lengths.len();
     let mut anchor_t = Vec::with_capacity(m + 2 * k + 1);
     let mut anchor_phase = Vec::with_capacity(m + 2 * k + 1);
@@ -81,10 +130,16 @@ pub fn generate(
                 .collect()
         })
         .collect();
+    // Joint angles, then the varied root channels (zero for models without root deviations).
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
-        let mut out = vec![0.0; d];
+        let mut out = vec![0.0; d + ROOT_VARIED];
         for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
             for (o, v) in out.iter_mut().zip(series.eval(p)) {
+                *o += w * v;
+            }
+        }
+        for (w, series) in weights[cycle].iter().zip(&style.root_deviations) {
+            for (o, v) in out[d..].iter_mut().zip(series.eval(p)) {
                 *o += w * v;
             }
         }
@@ -106,14 +161,25 @@ pub fn generate(
         if cycle_starts.len() <= cycle {
             cycle_starts.push(f);
         }
-        let values = style.cycle.eval(p);
+        // A blend of two independent deviations that keeps their variance: weights (1 − s, s)
+        // over their root-sum-square (a plain average would halve it mid-cycle, pulling every
+        // generated cycle towards the mean).
         let s = p * p * (3.0 - 2.0 * p);
+        let norm = ((1.0 - s).powi(2) + s * s).sqrt();
         let here = deviation(cycle, p);
         let next = deviation((cycle + 1) % n_cycles, p);
+        let blend: Vec<f64> = here
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| ((1.0 - s) * a + s * b) / norm)
+            .collect();
+        let mut values = style.cycle.eval(p);
+        for (v, b) in values.iter_mut().zip(&blend) {
+            *v += b;
+        }
         let mut frame = vec![0.0; layout.width()];
         for (c, &index) in indices.iter().enumerate() {
-            let value = values[c] + (1.0 - s) * here[c] + s * next[c];
-            frame[index] = ranges.clamp(index, value + ranges.offset(index));
+            frame[index] = ranges.clamp(index, values[c] + ranges.offset(index));
         }
         // 3. Root.
         let tilt = Vector3::new(values[d + 1], values[d + 2], values[d + 3]);
@@ -127,7 +193,8 @@ pub fn generate(
         );
         let rate = phase[f + 1] - phase[f];
         let mid = style.cycle.eval((p + rate / 2.0).rem_euclid(1.0));
-        let local = Vector3::new(mid[d + 4] * rate, 0.0, mid[d + 5] * rate);
+        let travel = |c: usize| mid[c] + blend[c];
+        let local = Vector3::new(travel(d + 4) * rate, 0.0, travel(d + 5) * rate);
         position += axis_rotation(1, psi) * local;
         psi += (mid[d + 6] - mean_turn) * rate;
         frames.push(frame);
@@ -172,4 +239,17 @@ pub fn generate(
         cycle_starts,
         frames,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cycle_splits_in_proportion_and_adds_up() {
+        assert_eq!(split_cycle(100, &[1.0, 1.0, 2.0]), vec![25, 25, 50]);
+        assert_eq!(split_cycle(10, &[1.0, 0.0, 1.0]), vec![5, 2, 3]);
+        assert_eq!(split_cycle(3, &[1.0, 1.0]), vec![2, 2]);
+        assert_eq!(split_cycle(9, &[f64::NAN, -1.0]), vec![5, 4]);
+    }
 }

@@ -25,6 +25,8 @@ use serde::{Deserialize, Serialize};
 pub const MEAN_HARMONICS: usize = 8;
 /// Harmonics of a cycle's deviation from the mean.
 pub const RESIDUAL_HARMONICS: usize = 3;
+/// Root channels that vary from cycle to cycle ([`GaitStyle::root_deviations`]).
+pub const ROOT_VARIED: usize = 6;
 /// Root channels appended after the joint angles in [`GaitStyle::cycle`].
 pub const ROOT_CHANNELS: [&str; 7] = [
     "height_m",
@@ -55,10 +57,19 @@ pub struct GaitStyle {
     pub state_order: Vec<usize>,
     /// Duration of each state (indexed by state, not by cycle position).
     pub durations: Vec<DurationModel>,
+    /// Duration of a whole cycle: the complete training cycles (every state once, in cycle
+    /// order). Absent in models from before it was learnt, or with fewer than two such cycles.
+    #[serde(default)]
+    pub cycle_duration: Option<DurationModel>,
     /// Mean cycle: the joint angles (feature layout, degrees) then [`ROOT_CHANNELS`].
     pub cycle: FourierSeries,
     /// Each complete training cycle's joint-angle deviation from the mean.
     pub cycle_deviations: Vec<FourierSeries>,
+    /// The same cycles' deviations of the root: its height, tilt and heading-frame travel (the
+    /// first [`ROOT_VARIED`] of [`ROOT_CHANNELS`]; the turn is left out so the walk runs straight).
+    /// One per entry of `cycle_deviations`; empty in models from before it was learnt.
+    #[serde(default)]
+    pub root_deviations: Vec<FourierSeries>,
     /// 0.5th and 99.5th percentile of each joint angle in the training walks (feature order).
     pub angle_range: Vec<(f64, f64)>,
     /// Share of training samples of each joint angle (feature order) below its ASF lower limit and
@@ -143,14 +154,15 @@ impl GaitStyle {
             position[s] = p;
         }
         let mut runs_by_state: Vec<Vec<usize>> = vec![Vec::new(); k];
+        let mut cycle_lengths = Vec::new();
         let mut aligned = Aligned {
             phases: Vec::new(),
             rows: Vec::new(),
             cycle_of: Vec::new(),
         };
-        let mut toes = Vec::new();
-        let mut cycle_base = 0i64;
-        for &(skeleton, motion, raw) in walks {
+        // First the state runs of every walk: their durations shape the phase of every cycle.
+        let mut walk_runs = Vec::with_capacity(walks.len());
+        for &(_, motion, raw) in walks {
             if raw.ncols() != d || raw.nrows() != motion.frames() {
                 return Err(GenerationError::Inconsistent(format!(
                     "features are {}x{}, motion has {} frames and the layout {d} channels",
@@ -160,11 +172,23 @@ impl GaitStyle {
                 )));
             }
             let z = normalisation.apply(raw)?;
-            let states = hmm.decode(&z)?.states;
-            let runs = runs_of(&states);
+            let runs = runs_of(&hmm.decode(&z)?.states);
             for &(state, _, length) in runs.iter().skip(1).rev().skip(1) {
                 runs_by_state[state].push(length);
             }
+            cycle_lengths.extend(complete_cycles(&runs, &position));
+            walk_runs.push(runs);
+        }
+        let durations: Vec<DurationModel> = (0..k)
+            .map(|s| {
+                DurationModel::fit(&runs_by_state[s])
+                    .unwrap_or_else(|| DurationModel::from_self_transition(hmm.transmat()[(s, s)]))
+            })
+            .collect();
+        let shares: Vec<f64> = order.iter().map(|&s| durations[s].log_mean.exp()).collect();
+        let mut toes = Vec::new();
+        let mut cycle_base = 0i64;
+        for (&(skeleton, motion, raw), runs) in walks.iter().zip(&walk_runs) {
             // Anchors at the start of every run after the first.
             let mut anchor_t = Vec::new();
             let mut anchor_phase = Vec::new();
@@ -182,6 +206,7 @@ impl GaitStyle {
             if anchor_t.len() < 2 {
                 continue;
             }
+            even_out_cycles(&mut anchor_t, &anchor_phase, &shares);
             let kin = Kinematics::new(skeleton, &motion.layout);
             let legs = Legs::find(skeleton)?;
             let poses: Vec<_> = motion
@@ -236,13 +261,7 @@ impl GaitStyle {
         let cycle = FourierSeries::fit(&aligned.phases, &aligned.rows, MEAN_HARMONICS).ok_or_else(
             || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
         )?;
-        let cycle_deviations = deviations(&aligned, &cycle, d);
-        let durations = (0..k)
-            .map(|s| {
-                DurationModel::fit(&runs_by_state[s])
-                    .unwrap_or_else(|| DurationModel::from_self_transition(hmm.transmat()[(s, s)]))
-            })
-            .collect();
+        let (cycle_deviations, root_deviations) = deviations(&aligned, &cycle, d);
         let angle_range = (0..d)
             .map(|c| {
                 let values: Vec<f64> = walks
@@ -258,11 +277,18 @@ impl GaitStyle {
             first_motion,
             paper_state_frames(hmm).iter().sum(),
         );
+        let cycle_duration = if cycle_lengths.len() >= 2 {
+            DurationModel::fit(&cycle_lengths)
+        } else {
+            None
+        };
         Ok(GaitStyle {
             state_order: order,
             durations,
+            cycle_duration,
             cycle,
             cycle_deviations,
+            root_deviations,
             angle_range,
             limit_shares,
             ground_m: quantile(&toes, 0.05),
@@ -318,6 +344,48 @@ fn limit_shares(
         .collect())
 }
 
+/// Moves the anchors inside each complete cycle (between two anchors a whole phase apart) to the
+/// cycle's start plus its length times the cumulative `shares` of the states before them, the
+/// phase model generation uses: single state boundaries jitter by frames (adjacent runs are
+/// anti-correlated), and a jittered phase blurs the mean cycle and modulates the root's speed.
+fn even_out_cycles(anchor_t: &mut [f64], anchor_phase: &[f64], shares: &[f64]) {
+    let k = shares.len();
+    let total: f64 = shares.iter().sum();
+    if k == 0 || !total.is_finite() || total <= 0.0 {
+        return;
+    }
+    let cumulative: Vec<f64> = (0..=k)
+        .map(|p| shares[..p].iter().sum::<f64>() / total)
+        .collect();
+    let step = |i: usize| (anchor_phase[i] * k as f64).round() as i64;
+    let starts: Vec<usize> = (0..anchor_t.len())
+        .filter(|&i| step(i).rem_euclid(k as i64) == 0)
+        .collect();
+    for pair in starts.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if step(b) - step(a) != k as i64 {
+            continue;
+        }
+        let (t0, t1) = (anchor_t[a], anchor_t[b]);
+        for (i, t) in anchor_t.iter_mut().enumerate().take(b).skip(a + 1) {
+            let position = (step(i) - step(a)).clamp(0, k as i64) as usize;
+            *t = t0 + (t1 - t0) * cumulative[position];
+        }
+    }
+}
+
+/// Frames of each complete cycle among `runs`: `K` consecutive complete runs (neither the first
+/// nor the last run of the walk) whose states are cycle positions `0, 1, …, K − 1`.
+fn complete_cycles(runs: &[(usize, usize, usize)], position: &[usize]) -> Vec<usize> {
+    let k = position.len();
+    let inner = runs.get(1..runs.len().saturating_sub(1)).unwrap_or(&[]);
+    inner
+        .windows(k)
+        .filter(|w| w.iter().enumerate().all(|(p, run)| position[run.0] == p))
+        .map(|w| w.iter().map(|run| run.2).sum())
+        .collect()
+}
+
 /// `(state, first frame, length)` of each run of equal states.
 fn runs_of(states: &[usize]) -> Vec<(usize, usize, usize)> {
     let mut runs: Vec<(usize, usize, usize)> = Vec::new();
@@ -330,8 +398,15 @@ fn runs_of(states: &[usize]) -> Vec<(usize, usize, usize)> {
     runs
 }
 
-fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<FourierSeries> {
-    let mut out = Vec::new();
+/// Each complete cycle's deviation from the mean cycle (a low-order series): of the joint angles,
+/// and of the first [`ROOT_VARIED`] root channels.
+fn deviations(
+    aligned: &Aligned,
+    cycle: &FourierSeries,
+    d: usize,
+) -> (Vec<FourierSeries>, Vec<FourierSeries>) {
+    let (mut joints, mut root) = (Vec::new(), Vec::new());
+    let width = d + ROOT_VARIED;
     let mut start = 0;
     while start < aligned.rows.len() {
         let id = aligned.cycle_of[start];
@@ -343,22 +418,27 @@ fn deviations(aligned: &Aligned, cycle: &FourierSeries, d: usize) -> Vec<Fourier
         let covered = phases.iter().copied().fold(f64::INFINITY, f64::min) < 0.05
             && phases.iter().copied().fold(0.0, f64::max) > 0.95;
         // Generation mixes every deviation into every frame: keep their number bounded.
-        if covered && end - start >= 40 && out.len() < MAX_CYCLE_DEVIATIONS {
+        if covered && end - start >= 40 && joints.len() < MAX_CYCLE_DEVIATIONS {
             let residual: Vec<Vec<f64>> = phases
                 .iter()
                 .zip(&aligned.rows[start..end])
                 .map(|(p, row)| {
                     let mean = cycle.eval(*p);
-                    (0..d).map(|c| row[c] - mean[c]).collect()
+                    (0..width).map(|c| row[c] - mean[c]).collect()
                 })
                 .collect();
-            if let Some(series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
-                out.push(series);
+            if let Some(mut series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
+                let root_part = series.coefficients.split_off(d);
+                root.push(FourierSeries {
+                    harmonics: series.harmonics,
+                    coefficients: root_part,
+                });
+                joints.push(series);
             }
         }
         start = end;
     }
-    out
+    (joints, root)
 }
 
 fn paper_root(skeleton: &Skeleton, motion: &Motion, cycle_frames: usize) -> PaperRoot {
