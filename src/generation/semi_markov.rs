@@ -102,6 +102,7 @@ pub fn generate(
         }
     }
     let total: usize = lengths.iter().sum();
+    options.check_length(total)?;
     let m = lengths.len();
     let mut anchor_t = Vec::with_capacity(m + 2 * k + 1);
     let mut anchor_phase = Vec::with_capacity(m + 2 * k + 1);
