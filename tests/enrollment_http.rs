@@ -42,33 +42,7 @@ async fn the_job_and_the_version_report_a_sample_of_another_person() {
                 .to_string(),
         );
     }
-    let started = http
-        .post(server.url("/v1/subjects/s7/train"))
-        .bearer_auth(ADMIN_KEY)
-        .send()
-        .await
-        .expect("train");
-    assert_eq!(started.status(), 202);
-    let location = started.headers()["location"]
-        .to_str()
-        .expect("location")
-        .to_string();
-    let mut job = Value::Null;
-    for _ in 0..600 {
-        job = http
-            .get(server.url(&location))
-            .bearer_auth(ADMIN_KEY)
-            .send()
-            .await
-            .expect("job")
-            .json()
-            .await
-            .expect("json");
-        if job["state"] != "queued" && job["state"] != "running" {
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
-    }
+    let job = train(&server, &http, "s7").await;
     assert_eq!(job["state"], "succeeded", "{job}");
     let warnings = job["warnings"].as_array().expect("warnings");
     assert_eq!(warnings.len(), 1, "{job}");

@@ -97,37 +97,6 @@ async fn upload(
         .expect("upload")
 }
 
-async fn trained_version(http: &reqwest::Client, server: &Server, id: &str) -> Value {
-    let started = http
-        .post(server.url(&format!("/v1/subjects/{id}/train")))
-        .bearer_auth(ADMIN_KEY)
-        .send()
-        .await
-        .expect("train");
-    assert_eq!(started.status(), 202);
-    let location = started.headers()["location"]
-        .to_str()
-        .expect("location")
-        .to_string();
-    for _ in 0..600 {
-        let job: Value = http
-            .get(server.url(&location))
-            .bearer_auth(ADMIN_KEY)
-            .send()
-            .await
-            .expect("job")
-            .json()
-            .await
-            .expect("json");
-        if job["state"] != "queued" && job["state"] != "running" {
-            assert_eq!(job["state"], "succeeded", "{job}");
-            return job;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
-    }
-    panic!("training of {id} did not finish");
-}
-
 async fn identify(http: &reqwest::Client, server: &Server, walk: Vec<u8>) -> Value {
     let response = http
         .post(server.url("/v1/identify"))
@@ -219,7 +188,8 @@ async fn a_subject_enrolled_from_bvh_is_identified_and_walks_on_its_rig() {
     let head: Value = serde_json::from_str(text.lines().next().expect("header")).expect("json");
     assert_eq!(head["frame_count"], 316, "{head}");
 
-    trained_version(&http, &server, "b07").await;
+    let job = train(&server, &http, "b07").await;
+    assert_eq!(job["state"], "succeeded", "{job}");
     for tt in ["04", "05", "06", "07"] {
         let answer = identify(&http, &server, bvh("07", tt)).await;
         assert_eq!(answer["decision"], "match", "07_{tt}: {answer}");

@@ -31,25 +31,6 @@ async fn identify(server: &Server, http: &reqwest::Client, ss: &str, tt: &str) -
     response.json().await.expect("json")
 }
 
-async fn wait_for_job(server: &Server, http: &reqwest::Client, location: &str) -> Value {
-    for _ in 0..600 {
-        let job: Value = http
-            .get(server.url(location))
-            .bearer_auth(ADMIN_KEY)
-            .send()
-            .await
-            .expect("job")
-            .json()
-            .await
-            .expect("json");
-        match job["state"].as_str() {
-            Some("succeeded") | Some("failed") | Some("cancelled") => return job,
-            _ => tokio::time::sleep(std::time::Duration::from_millis(200)).await,
-        }
-    }
-    panic!("training did not finish");
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn enroll_identify_restart_export_erase() {
     let dir = temp_dir("story");

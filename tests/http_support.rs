@@ -225,3 +225,43 @@ pub async fn problem(response: reqwest::Response, status: u16, kind: &str) -> se
     assert!(body["request_id"].is_string(), "{body}");
     body
 }
+
+/// Polls a training job at `location` until it ends; its last state.
+pub async fn wait_for_job(
+    server: &Server,
+    http: &reqwest::Client,
+    location: &str,
+) -> serde_json::Value {
+    for _ in 0..600 {
+        let job: serde_json::Value = http
+            .get(server.url(location))
+            .bearer_auth(ADMIN_KEY)
+            .send()
+            .await
+            .expect("job")
+            .json()
+            .await
+            .expect("json");
+        match job["state"].as_str() {
+            Some("succeeded") | Some("failed") | Some("cancelled") => return job,
+            _ => tokio::time::sleep(std::time::Duration::from_millis(200)).await,
+        }
+    }
+    panic!("training did not finish");
+}
+
+/// Starts training `subject` (202 + Location) and waits for the job to end; its last state.
+pub async fn train(server: &Server, http: &reqwest::Client, subject: &str) -> serde_json::Value {
+    let started = http
+        .post(server.url(&format!("/v1/subjects/{subject}/train")))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("train");
+    assert_eq!(started.status(), 202);
+    let location = started.headers()["location"]
+        .to_str()
+        .expect("location")
+        .to_string();
+    wait_for_job(server, http, &location).await
+}
