@@ -14,6 +14,7 @@ use super::error::GenerationError;
 use super::joint_range::JointRanges;
 use super::leg_ik::LegRig;
 use super::plants::stance_phases;
+use super::smoothing::gaussian_smooth;
 use crate::mocap::{AngleUnit, Kinematics, MotionLayout, Skeleton};
 use nalgebra::Vector3;
 use std::ops::Range;
@@ -103,26 +104,6 @@ fn targets(
     target
 }
 
-/// Gaussian smoothing of a track (edges extended), standard deviation `sigma` frames.
-fn smooth(values: &[f64], sigma: f64) -> Vec<f64> {
-    let n = values.len();
-    let radius = (3.0 * sigma).ceil() as isize;
-    let kernel: Vec<f64> = (-radius..=radius)
-        .map(|i| (-0.5 * (i as f64 / sigma).powi(2)).exp())
-        .collect();
-    let total: f64 = kernel.iter().sum();
-    (0..n as isize)
-        .map(|t| {
-            kernel
-                .iter()
-                .zip(-radius..=radius)
-                .map(|(k, i)| k * values[(t + i).clamp(0, n as isize - 1) as usize])
-                .sum::<f64>()
-                / total
-        })
-        .collect()
-}
-
 /// Holds stance feet in place, in place on `frames` (canonical layout, degrees): finds each
 /// foot's stance phases (`phase` is the cumulative gait phase per frame, if known), solves leg IK
 /// towards the held positions, smooths the angle corrections and keeps the legs inside `ranges`.
@@ -169,7 +150,7 @@ pub fn clean_footskate(
         for ((frame, original), d) in frames
             .iter_mut()
             .zip(&before)
-            .zip(smooth(&delta, CORRECTION_SIGMA))
+            .zip(gaussian_smooth(&delta, CORRECTION_SIGMA))
         {
             frame[c] = ranges.clamp(c, original[c] + d);
         }

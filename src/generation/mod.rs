@@ -19,6 +19,7 @@ mod picture;
 mod plants;
 mod root;
 mod semi_markov;
+mod smoothing;
 mod style;
 mod style_bounds;
 

@@ -22,7 +22,7 @@ pub use distribution::{Pca, diversity, frechet_distance};
 pub use limits::{LimitMetrics, Violations, asf_limits, quantile, violations};
 pub use motion::{
     AngularSpeed, JointSpeed, MotionMetrics, ROM_SMOOTHING_S, RootSpeed, WATCHED_JOINTS,
-    gaussian_smooth, joint_speed, motion_metrics, rom_spread, watched_joints,
+    joint_speed, motion_metrics, rom_spread, watched_joints,
 };
 pub use smoothness::{JerkMetrics, SeamMetrics, jerk, median_step, seam};
 pub use two_sample::{

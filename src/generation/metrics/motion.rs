@@ -4,6 +4,7 @@
 
 use super::contact::horizontal_speed;
 use super::limits::quantile;
+use crate::generation::smoothing::gaussian_smooth;
 use crate::mocap::Skeleton;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -102,29 +103,6 @@ pub fn joint_speed(positions: &[Vec<Vector3<f64>>], joint: usize, frame_rate_hz:
 /// or thumb angle is that jitter (no correlation left 0.05 s later; 07's `rhand rz`: 2.7° per
 /// frame, half of the angle's variance). A σ of 1/60 s passes 3 Hz at 95% and 5 Hz at 87%.
 pub const ROM_SMOOTHING_S: f64 = 1.0 / 60.0;
-
-/// `values` smoothed by a Gaussian of `sigma` samples (edges held); unchanged below 0.1 sample.
-pub fn gaussian_smooth(values: &[f64], sigma: f64) -> Vec<f64> {
-    let n = values.len();
-    if n == 0 || sigma.is_nan() || sigma < 0.1 {
-        return values.to_vec();
-    }
-    let radius = (3.0 * sigma).ceil().min(n as f64) as isize;
-    let kernel: Vec<f64> = (-radius..=radius)
-        .map(|i| (-0.5 * (i as f64 / sigma).powi(2)).exp())
-        .collect();
-    let total: f64 = kernel.iter().sum();
-    (0..n as isize)
-        .map(|t| {
-            kernel
-                .iter()
-                .zip(-radius..=radius)
-                .map(|(k, i)| k * values[(t + i).clamp(0, n as isize - 1) as usize])
-                .sum::<f64>()
-                / total
-        })
-        .collect()
-}
 
 /// Angle change between two frames, wrapped into ±180°.
 fn angle_step(a: f64, b: f64) -> f64 {
