@@ -163,7 +163,8 @@ try {
 
   await step('the admin key is kept in sessionStorage, not in the URL', async () => {
     await page.fill('#api-key', key);
-    await page.click('#key-form button[type=submit]');
+    // The wrong key's message is still shown: empty it first, so that the new one is awaited.
+    await act('#key-form button[type=submit]', '#key-msg');
     const { text: message, bad } = await settled('#key-msg');
     assert.ok(!bad, message);
     assert.match(message, /0 subjects/);
