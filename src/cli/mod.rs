@@ -82,8 +82,37 @@ pub fn run() -> ExitCode {
         // The reader went away (`gaitkeeper convert … | head`): a normal end for a CLI.
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", error_message(&error));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes joined by `: `, leaving out a cause whose text the message already
+/// ends with (many of our errors print their source in their own message).
+fn error_message(error: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if message.is_empty() {
+            message = text;
+        } else if !message.ends_with(&text) {
+            message = format!("{message}: {text}");
+        }
+    }
+    message
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_message;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let inner = std::io::Error::other("disk full");
+        let repeated = anyhow::Error::new(inner).context("writing m.json: disk full");
+        assert_eq!(error_message(&repeated), "writing m.json: disk full");
+        let added = anyhow::anyhow!("disk full").context("writing m.json");
+        assert_eq!(error_message(&added), "writing m.json: disk full");
     }
 }
