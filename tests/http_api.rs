@@ -531,36 +531,8 @@ async fn subjects_pagination_idempotency_and_bad_uploads() {
         .await
         .expect("send");
     problem(untrained, 409, "not-ready").await;
-    let train = http
-        .post(server.url("/v1/subjects/a1/train"))
-        .bearer_auth(ADMIN_KEY)
-        .send()
-        .await
-        .expect("train");
-    assert_eq!(train.status(), 202);
-    let location = train.headers()["location"]
-        .to_str()
-        .expect("location")
-        .to_string();
-    for _ in 0..300 {
-        let job: Value = http
-            .get(server.url(&location))
-            .bearer_auth(ADMIN_KEY)
-            .send()
-            .await
-            .expect("job")
-            .json()
-            .await
-            .expect("json");
-        if job["state"] == "succeeded" {
-            break;
-        }
-        assert!(
-            job["state"] == "queued" || job["state"] == "running",
-            "{job}"
-        );
-        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
-    }
+    let job = train(&server, &http, "a1").await;
+    assert_eq!(job["state"], "succeeded", "{job}");
     let mismatch = http
         .post(server.url("/v1/identify"))
         .bearer_auth(ADMIN_KEY)

@@ -40,6 +40,43 @@ fn store_bytes(dir: &std::path::Path) -> Vec<u8> {
     bytes
 }
 
+/// How many of `pieces` appear somewhere in the store's files.
+fn pieces_in_store(dir: &std::path::Path, pieces: &[Vec<u8>]) -> usize {
+    let bytes = store_bytes(dir);
+    pieces
+        .iter()
+        .filter(|p| bytes.windows(p.len()).any(|w| w == p.as_slice()))
+        .count()
+}
+
+/// Erases `subject`, then checks that none of `pieces` is left in the store's files, while the
+/// server runs and after it stops.
+async fn erase_and_expect_none_left(
+    server: Server,
+    dir: &std::path::Path,
+    subject: &str,
+    pieces: &[Vec<u8>],
+) {
+    let erased = client()
+        .delete(server.url(&format!("/v1/subjects/{subject}")))
+        .bearer_auth(ADMIN_KEY)
+        .send()
+        .await
+        .expect("erase");
+    assert_eq!(erased.status(), 200);
+    assert_eq!(
+        pieces_in_store(dir, pieces),
+        0,
+        "nothing left while the server runs"
+    );
+    server.stop();
+    assert_eq!(
+        pieces_in_store(dir, pieces),
+        0,
+        "nothing left after shutdown"
+    );
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idempotency_is_per_key_after_auth_and_keeps_no_secret() {
     let dir = temp_dir("idem");
@@ -255,32 +292,13 @@ async fn erasure_leaves_no_bytes_in_the_store_files() {
     pieces.extend(gzip.chunks(64).step_by(25).map(<[u8]>::to_vec));
     pieces.push(b"Zebulon Quartermaine-Ortiz".to_vec());
     pieces.push(b"consent/zq/99887766".to_vec());
-    let count = |bytes: &[u8]| {
-        pieces
-            .iter()
-            .filter(|p| bytes.windows(p.len()).any(|w| w == p.as_slice()))
-            .count()
-    };
-    let before = count(&store_bytes(&dir));
+    let before = pieces_in_store(&dir, &pieces);
     assert!(
         before > pieces.len() / 2,
         "the upload is in the store: {before} of {}",
         pieces.len()
     );
-    let erased = http
-        .delete(server.url("/v1/subjects/e1"))
-        .bearer_auth(ADMIN_KEY)
-        .send()
-        .await
-        .expect("erase");
-    assert_eq!(erased.status(), 200);
-    assert_eq!(
-        count(&store_bytes(&dir)),
-        0,
-        "nothing left while the server runs"
-    );
-    server.stop();
-    assert_eq!(count(&store_bytes(&dir)), 0, "nothing left after shutdown");
+    erase_and_expect_none_left(server, &dir, "e1", &pieces).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -316,30 +334,11 @@ async fn erasure_leaves_no_model_or_scoring_entry_in_the_store_files() {
             .step_by(20)
             .map(|n| n.trim_matches(|c| c == '[' || c == ']').as_bytes().to_vec()),
     );
-    let count = |bytes: &[u8]| {
-        pieces
-            .iter()
-            .filter(|p| bytes.windows(p.len()).any(|w| w == p.as_slice()))
-            .count()
-    };
-    let before = count(&store_bytes(&dir));
+    let before = pieces_in_store(&dir, &pieces);
     assert!(
         before > pieces.len() / 2 && pieces.len() > 10,
         "the model is in the store: {before} of {}",
         pieces.len()
     );
-    let erased = client()
-        .delete(server.url("/v1/subjects/m1"))
-        .bearer_auth(ADMIN_KEY)
-        .send()
-        .await
-        .expect("erase");
-    assert_eq!(erased.status(), 200);
-    assert_eq!(
-        count(&store_bytes(&dir)),
-        0,
-        "nothing left while the server runs"
-    );
-    server.stop();
-    assert_eq!(count(&store_bytes(&dir)), 0, "nothing left after shutdown");
+    erase_and_expect_none_left(server, &dir, "m1", &pieces).await;
 }
