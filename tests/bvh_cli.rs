@@ -3,22 +3,10 @@
 
 mod common;
 
+use common::gaitkeeper;
 use gaitkeeper::mocap::bvh::parse_bvh_str;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn gaitkeeper(args: &[&std::ffi::OsStr]) -> Output {
-    let output = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    output
-}
+use std::process::Command;
 
 fn identify(models: &Path, walk: &Path) -> serde_json::Value {
     let output = gaitkeeper(&[

@@ -5,13 +5,13 @@
 
 mod common;
 
+use common::gaitkeeper;
 use gaitkeeper::features::FeatureKind;
 use gaitkeeper::mocap::bvh::parse_bvh_str;
 use gaitkeeper::mocap::{Motion, Skeleton};
 use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
 use gaitkeeper::recognition::{IdentifyOptions, identify};
 use std::path::Path;
-use std::process::{Command, Output};
 
 fn segments() -> TrainConfig {
     TrainConfig {
@@ -101,19 +101,6 @@ fn enrolled_in_one_format_identified_in_the_other() {
             "never enrolled: {impostors:?}"
         );
     }
-}
-
-fn gaitkeeper(args: &[&std::ffi::OsStr]) -> Output {
-    let output = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    output
 }
 
 fn identify_cli(models: &Path, walk: &Path, asf: Option<&Path>) -> serde_json::Value {

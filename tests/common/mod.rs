@@ -102,3 +102,17 @@ pub fn bvh_capture(subject: &str, trial: &str) -> gaitkeeper::mocap::bvh::BvhCap
     gaitkeeper::mocap::read_bvh_file(&bvh_path(subject, trial), &ReadOptions::default())
         .expect("bvh")
 }
+
+/// Runs the `gaitkeeper` binary with `args`; fails the test (with its stderr) unless it succeeds.
+pub fn gaitkeeper(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
