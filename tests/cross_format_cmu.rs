@@ -1,7 +1,8 @@
-//! Cross-format recognition on the shipped data: 07 enrolled from AMC is identified from the BVH
-//! conversions of its other walks and the other way round, the BVH and AMC of never-enrolled
-//! people are `unknown`, and a folder mixing AMC- and BVH-enrolled models (of both layouts)
-//! decides fairly.
+//! Cross-format recognition on the shipped data: 07 enrolled from AMC with the default settings
+//! (a joint-angle model with a cross-rig model of segment directions beside it) is identified
+//! from the BVH conversions of its other walks, and enrolled from BVH (segment directions) from
+//! its AMC walks; the BVH and AMC of never-enrolled people are `unknown`, and a folder mixing
+//! AMC- and BVH-enrolled models (of both layouts) decides fairly.
 
 mod common;
 
@@ -10,7 +11,10 @@ use gaitkeeper::features::FeatureKind;
 use gaitkeeper::mocap::bvh::parse_bvh_str;
 use gaitkeeper::mocap::{Motion, Skeleton};
 use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
-use gaitkeeper::recognition::{IdentifyOptions, identify};
+use gaitkeeper::recognition::{
+    CompactModel, GalleryEntry, IdentifyOptions, Layouts, ProbeFeatures, ScoreNormalisation,
+    assess_quality, finish, identify, shortlist_gallery,
+};
 use std::path::Path;
 
 fn segments() -> TrainConfig {
@@ -21,6 +25,10 @@ fn segments() -> TrainConfig {
 }
 
 fn train_on(subject: &str, walks: &[(Skeleton, Motion)]) -> SubjectModel {
+    train_with(subject, walks, &segments())
+}
+
+fn train_with(subject: &str, walks: &[(Skeleton, Motion)], config: &TrainConfig) -> SubjectModel {
     let names: Vec<String> = (0..walks.len()).map(|i| format!("{subject}_{i}")).collect();
     let walks: Vec<TrainingWalk<'_>> = walks
         .iter()
@@ -31,7 +39,7 @@ fn train_on(subject: &str, walks: &[(Skeleton, Motion)]) -> SubjectModel {
             motion,
         })
         .collect();
-    train_subject(subject, &walks, &segments()).expect("training")
+    train_subject(subject, &walks, config).expect("training")
 }
 
 fn amc(subject: &str, trials: &[&str]) -> Vec<(Skeleton, Motion)> {
@@ -76,19 +84,28 @@ fn never_enrolled(format: Reader) -> Vec<(Skeleton, Motion)> {
 
 #[test]
 fn enrolled_in_one_format_identified_in_the_other() {
-    // The other people of the gallery are enrolled from AMC, as their walks have no BVH here.
+    // The other people of the gallery are enrolled from AMC with the defaults, as their walks have
+    // no BVH here.
     let others: Vec<SubjectModel> = [
         ("16", ["15", "16", "21"]),
         ("35", ["01", "02", "05"]),
         ("39", ["01", "02", "03"]),
     ]
     .iter()
-    .map(|(s, t)| train_on(s, &amc(s, t)))
+    .map(|(s, t)| train_with(s, &amc(s, t), &TrainConfig::default()))
     .collect();
     let seven = Some("07".to_string());
-    let formats: [(Reader, Reader); 2] = [(amc, bvh), (bvh, amc)];
-    for (from, to) in formats {
-        let mut gallery = vec![train_on("07", &from("07", &["01", "02", "03"]))];
+    // Each format with the settings `gaitkeeper train` picks for it: the default for AMC (joint
+    // angles, with a cross-rig model beside), segment directions for BVH only.
+    let formats: [(Reader, Reader, TrainConfig); 2] =
+        [(amc, bvh, TrainConfig::default()), (bvh, amc, segments())];
+    for (from, to, config) in formats {
+        let enrolled = train_with("07", &from("07", &["01", "02", "03"]), &config);
+        assert_eq!(
+            enrolled.cross_rig.is_some(),
+            config == TrainConfig::default()
+        );
+        let mut gallery = vec![enrolled];
         gallery.extend(others.iter().cloned());
         let genuine = decisions(&gallery, &to("07", &UNSEEN));
         assert!(
@@ -129,17 +146,8 @@ fn a_folder_mixing_layouts_and_formats_decides_fairly() {
     args.push(models.join("07.json").into());
     let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
     gaitkeeper(&refs);
-    for (subject, trials) in [("16", ["15", "16", "21"]), ("35", ["01", "02", "05"])] {
-        let mut args: Vec<std::ffi::OsString> = vec!["train".into(), "--asf".into()];
-        args.push(common::asf_path(subject).into());
-        for trial in trials {
-            args.push(common::amc_path(subject, trial).into());
-        }
-        args.push("--out".into());
-        args.push(models.join(format!("{subject}.json")).into());
-        let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
-        gaitkeeper(&refs);
-    }
+    train_amc_cli(&models, "16", &["15", "16", "21"]);
+    train_amc_cli(&models, "35", &["01", "02", "05"]);
     let model: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(models.join("07.json")).unwrap()).unwrap();
     assert_eq!(model["layout"]["kind"], "segments");
@@ -212,6 +220,111 @@ fn a_folder_mixing_layouts_and_formats_decides_fairly() {
     let own: Vec<&str> = rig.bones.iter().map(|b| b.name.as_str()).collect();
     assert_eq!(names, own);
     assert!(generated.frames > 150, "{} frames", generated.frames);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn compact_galleries_screen_walks_of_other_rigs_with_the_cross_rig_forms() {
+    // A gallery of AMC-enrolled people as the service holds it (compact forms): a BVH probe is
+    // screened with the cross-rig forms, and the shortlist rescored exactly decides as exact
+    // scoring of every model does.
+    let models: Vec<SubjectModel> = [
+        ("07", ["01", "02", "03"]),
+        ("16", ["15", "16", "21"]),
+        ("35", ["01", "02", "05"]),
+        ("39", ["01", "02", "03"]),
+    ]
+    .iter()
+    .map(|(s, t)| train_with(s, &amc(s, t), &TrainConfig::default()))
+    .collect();
+    let layouts = Layouts::default();
+    let compact: Vec<CompactModel> = models
+        .iter()
+        .map(|m| CompactModel::of_model(m, &layouts).expect("diagonal"))
+        .collect();
+    let entries: Vec<GalleryEntry<'_>> = compact.iter().map(GalleryEntry::Compact).collect();
+    let refs: Vec<&SubjectModel> = models.iter().collect();
+    let options = IdentifyOptions::default();
+    let mut probes = bvh("07", &UNSEEN);
+    probes.extend(never_enrolled(bvh));
+    for (skeleton, motion) in probes {
+        let exact = identify(&refs, &skeleton, &motion, &options).unwrap();
+        let mut probe = ProbeFeatures::of_walk(skeleton.clone(), motion.clone());
+        let shortlisted = shortlist_gallery(&entries, &mut probe, 2, ScoreNormalisation::Ubm)
+            .expect("the cross-rig forms screen a BVH walk");
+        assert_eq!(shortlisted.len(), 2);
+        let kept: Vec<&SubjectModel> = shortlisted.iter().map(|&i| &models[i]).collect();
+        let quality = assess_quality(&skeleton, &motion, &options.quality);
+        let screened = finish(&kept, &mut probe, quality, &options).unwrap();
+        assert_eq!(screened.decision, exact.decision);
+        assert_eq!(screened.subject, exact.subject);
+        assert_eq!(screened.candidates[0], exact.candidates[0]);
+    }
+}
+
+/// Trains `subject` from AMC walks with `gaitkeeper train`'s defaults into `models`.
+fn train_amc_cli(models: &Path, subject: &str, trials: &[&str]) {
+    let mut args: Vec<std::ffi::OsString> = vec!["train".into(), "--asf".into()];
+    args.push(common::asf_path(subject).into());
+    for trial in trials {
+        args.push(common::amc_path(subject, trial).into());
+    }
+    args.push("--out".into());
+    args.push(models.join(format!("{subject}.json")).into());
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    gaitkeeper(&refs);
+}
+
+#[test]
+fn enrolled_from_amc_by_default_identified_from_bvh() {
+    let dir = std::env::temp_dir().join(format!("gaitkeeper-amc-bvh-{}", std::process::id()));
+    let models = dir.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    train_amc_cli(&models, "07", &["01", "02", "03"]);
+    train_amc_cli(&models, "16", &["15", "16", "21"]);
+    train_amc_cli(&models, "35", &["01", "02", "05"]);
+    let model: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(models.join("07.json")).unwrap()).unwrap();
+    assert_ne!(model["layout"]["kind"], "segments");
+    assert_eq!(model["cross_rig"]["layout"]["kind"], "segments");
+    for trial in UNSEEN {
+        let result = identify_cli(&models, &common::bvh_path("07", trial), None);
+        assert_eq!(result["subject"], "07", "07_{trial} (BVH): {result}");
+        // Its own AMC walks are still scored on the joint angles.
+        let walk = common::amc_path("07", trial);
+        let result = identify_cli(&models, &walk, Some(&common::asf_path("07")));
+        assert_eq!(result["subject"], "07", "07_{trial} (AMC): {result}");
+    }
+    for (subject, trial) in NEVER_ENROLLED {
+        let result = identify_cli(&models, &common::bvh_path(subject, trial), None);
+        assert_eq!(
+            result["decision"], "unknown",
+            "{subject}_{trial} (BVH): {result}"
+        );
+    }
+    // Without the cross-rig model a BVH walk does not fit the joint angles, and says so.
+    let lean = dir.join("lean");
+    std::fs::create_dir_all(&lean).unwrap();
+    let mut args: Vec<std::ffi::OsString> = vec!["train".into(), "--no-cross-rig".into()];
+    args.push("--asf".into());
+    args.push(common::asf_path("07").into());
+    for trial in ["01", "02", "03"] {
+        args.push(common::amc_path("07", trial).into());
+    }
+    args.push("--out".into());
+    args.push(lean.join("07.json").into());
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    gaitkeeper(&refs);
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .arg("identify")
+        .arg("--models")
+        .arg(&lean)
+        .arg(common::bvh_path("07", "04"))
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("layout"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

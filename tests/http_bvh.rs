@@ -6,15 +6,7 @@ mod support;
 
 use reqwest::multipart::{Form, Part};
 use serde_json::{Value, json};
-use std::path::Path;
 use support::*;
-
-fn bvh(ss: &str, tt: &str) -> Vec<u8> {
-    std::fs::read(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/cmu-bvh/{ss}/{ss}_{tt}.bvh.gz")),
-    )
-    .expect("bvh")
-}
 
 fn bvh_form(part: &str, bytes: Vec<u8>) -> Form {
     Form::new().part(
@@ -268,5 +260,49 @@ async fn a_subject_enrolled_from_bvh_is_identified_and_walks_on_its_rig() {
     )
     .await;
     problem(bvh_walk, 422, "layout-mismatch").await;
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_subject_enrolled_from_amc_is_identified_and_verified_from_bvh() {
+    let dir = temp_dir("amc-enroll-bvh");
+    let server = Server::start(Options::new(dir.join("db.sqlite")));
+    let http = client();
+    create(&http, &server, "a07").await;
+    let walks: Vec<(String, Vec<u8>)> = ["01", "02", "03"]
+        .iter()
+        .map(|tt| (format!("07_{tt}.amc.gz"), amc("07", tt)))
+        .collect();
+    let stored = upload(&http, &server, "a07", Some(asf("07")), walks).await;
+    assert_eq!(stored.status(), 201);
+    let job = train(&server, &http, "a07").await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+
+    // The default model is on the ASF's joint angles, with segment directions kept beside it
+    // for walks of other rigs.
+    for tt in ["04", "05", "06", "07"] {
+        let answer = identify(&http, &server, bvh("07", tt)).await;
+        assert_eq!(answer["decision"], "match", "07_{tt}: {answer}");
+        assert_eq!(answer["subject_id"], "a07", "07_{tt}: {answer}");
+        let pipeline = answer["pipeline"].as_str().expect("pipeline");
+        assert!(pipeline.contains("joint-angles+segments"), "{pipeline}");
+    }
+    for (ss, tt) in [("02", "01"), ("02", "02"), ("05", "01"), ("06", "01")] {
+        let answer = identify(&http, &server, bvh(ss, tt)).await;
+        assert_eq!(answer["decision"], "unknown", "{ss}_{tt}: {answer}");
+    }
+    for (ss, tt, accepted) in [("07", "05", true), ("05", "01", false)] {
+        let verified: Value = http
+            .post(server.url("/v1/subjects/a07/verify"))
+            .bearer_auth(ADMIN_KEY)
+            .multipart(bvh_form("bvh", bvh(ss, tt)))
+            .send()
+            .await
+            .expect("verify")
+            .json()
+            .await
+            .expect("json");
+        assert_eq!(verified["accepted"], accepted, "{ss}_{tt}: {verified}");
+    }
     server.stop();
 }

@@ -152,6 +152,35 @@ async fn crafted_bundles_are_refused() {
             Box::new(|p: &mut Value| set(p, "/models/0/created_at", json!(i64::MAX))),
         ),
         (
+            "cross-rig model of another layout",
+            Box::new(|p: &mut Value| {
+                let own = p.pointer("/models/0/model").cloned().unwrap();
+                let mut beside = own.clone();
+                beside.as_object_mut().unwrap().remove("cross_rig");
+                set(p, "/models/0/model/cross_rig", beside);
+            }),
+        ),
+        (
+            "cross-rig model inside a cross-rig model",
+            Box::new(|p: &mut Value| {
+                let beside = p.pointer("/models/0/model/cross_rig").cloned().unwrap();
+                p.pointer_mut("/models/0/model/cross_rig")
+                    .and_then(Value::as_object_mut)
+                    .unwrap()
+                    .insert("cross_rig".into(), beside);
+            }),
+        ),
+        (
+            "cross-rig variance -1",
+            Box::new(|p: &mut Value| {
+                set(
+                    p,
+                    "/models/0/model/cross_rig/hmm/covariances/0/diagonal/variances/0",
+                    json!(-1.0),
+                )
+            }),
+        ),
+        (
             "another skeleton",
             Box::new(|p: &mut Value| {
                 let asf = bundles::asf_07().replace("lhumerus", "lupperarm");
@@ -291,6 +320,9 @@ async fn generated_bundles_never_break_scoring_or_generation() {
                 "/style/ground_m",
                 "/training/frames",
                 "/config",
+                "/cross_rig/calibration",
+                "/cross_rig/normalisation",
+                "/cross_rig/hmm",
             ]
             .iter()
             .any(|prefix| p.starts_with(prefix))
@@ -335,15 +367,19 @@ async fn generated_bundles_never_break_scoring_or_generation() {
             continue;
         }
         accepted += 1;
-        let form = || walk_form(Some(asf("07")), vec![("p.amc.gz".into(), amc("07", "04"))]);
-        for path in [
-            "/v1/identify?top_k=3".to_string(),
-            format!("/v1/subjects/{id}/verify"),
+        // An AMC walk is scored by the joint-angle model, a BVH one by the cross-rig model.
+        let amc_form = || walk_form(Some(asf("07")), vec![("p.amc.gz".into(), amc("07", "04"))]);
+        let bvh_form = || walk_form(None, vec![("p.bvh.gz".into(), bvh("07", "04"))]);
+        for (path, form) in [
+            ("/v1/identify?top_k=3".to_string(), amc_form()),
+            (format!("/v1/subjects/{id}/verify"), amc_form()),
+            ("/v1/identify?top_k=3".to_string(), bvh_form()),
+            (format!("/v1/subjects/{id}/verify"), bvh_form()),
         ] {
             let answer = http
                 .post(server.url(&path))
                 .bearer_auth(ADMIN_KEY)
-                .multipart(form())
+                .multipart(form)
                 .send()
                 .await
                 .expect("scoring answers in time");

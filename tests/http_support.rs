@@ -172,6 +172,15 @@ pub fn amc(ss: &str, tt: &str) -> Vec<u8> {
     cmu_bytes(&format!("{ss}/{ss}_{tt}.amc.gz"))
 }
 
+/// The gzip BVH conversion of trial `ss_tt` (`data/cmu-bvh`).
+pub fn bvh(ss: &str, tt: &str) -> Vec<u8> {
+    std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("data/cmu-bvh/{ss}/{ss}_{tt}.bvh.gz")),
+    )
+    .expect("bvh")
+}
+
 /// The plain-text AMC of trial `ss_tt`.
 pub fn amc_text(ss: &str, tt: &str) -> String {
     use std::io::Read;

@@ -137,9 +137,42 @@ fn compact_bytes_round_trip_and_reject_damage() {
     assert!(CompactModel::from_bytes(&bad, &layouts).is_err());
     let mut nan = bytes.clone();
     // The slab's last value (after it, one value per channel for frozen channels).
-    let at = nan.len() - 4 - 4 * compact.dims();
+    // (then the cross-rig form's length).
+    let at = nan.len() - 4 - 4 * compact.dims() - 4;
     nan[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     assert!(CompactModel::from_bytes(&nan, &layouts).is_err());
+
+    // Bytes written before cross-rig forms existed still read.
+    let mut v3 = bytes[..bytes.len() - 4].to_vec();
+    v3[..4].copy_from_slice(b"GKC3");
+    assert_eq!(CompactModel::from_bytes(&v3, &layouts).unwrap(), compact);
+}
+
+#[test]
+fn the_cross_rig_form_travels_with_the_compact_model() {
+    let model = &gallery(&TrainConfig::default())[0];
+    let beside = model.cross_rig.as_deref().expect("a cross-rig model");
+    let layouts = Layouts::default();
+    let compact = CompactModel::of_model(model, &layouts).unwrap();
+    let cross_rig = compact.cross_rig().expect("a cross-rig form");
+    assert_eq!(**cross_rig.layout(), beside.layout);
+    assert_eq!(cross_rig.dims(), beside.layout.len());
+    let bytes = compact.to_bytes();
+    let back = CompactModel::from_bytes(&bytes, &layouts).unwrap();
+    assert_eq!(back, compact);
+    assert!(back.cross_rig().is_some());
+    // A cross-rig form holding one of its own is refused (parsing never nests deeper).
+    let nested = cross_rig.to_bytes();
+    let own = &bytes[..bytes.len() - 4 - nested.len()];
+    let mut deeper = own.to_vec();
+    deeper.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
+    deeper.extend_from_slice(&bytes);
+    let error = CompactModel::from_bytes(&deeper, &layouts).unwrap_err();
+    assert!(error.to_string().contains("cross-rig"), "{error}");
+    // A wrong cross-rig length is refused.
+    let mut short = bytes.clone();
+    short.pop();
+    assert!(CompactModel::from_bytes(&short, &layouts).is_err());
 }
 
 /// A synthetic subject around one of the real models: its mean pose shifted by up to half a

@@ -116,7 +116,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let bvh = load_bvh_walks(&args.bvh_data, &people).map_err(|e| anyhow!(e))?;
         let mut results = Vec::new();
         for (name, config) in [
-            ("default (joint angles)", TrainConfig::default()),
+            (
+                "default (joint angles, segments beside)",
+                TrainConfig::default(),
+            ),
             ("segment directions", segment_configuration()),
         ] {
             results.extend(

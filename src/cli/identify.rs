@@ -62,7 +62,7 @@ pub fn load_gallery(dir: &Path) -> Result<Vec<SubjectModel>> {
         .iter()
         .map(|path| {
             let mut model = load_model(path)?;
-            model.subject = subject_id(&model, path);
+            model.rename(&subject_id(&model, path));
             if model.cohort.is_none() {
                 calibrate(&mut model);
             }

@@ -74,6 +74,10 @@ pub struct TrainArgs {
     /// (its rig is whichever tool wrote it), else joint-angles.
     #[arg(long, conflicts_with = "features")]
     layout: Option<FeatureKind>,
+    /// Keep no model of segment directions beside a joint-angle model (smaller model file; the
+    /// model then scores walks of its own skeleton layout only, not BVH or other rigs).
+    #[arg(long, conflicts_with = "features")]
+    no_cross_rig: bool,
     /// Train on whole walks, turns, stops and other steps included (default: the steady forward
     /// walking of each walk only).
     #[arg(long)]
@@ -101,6 +105,7 @@ impl TrainArgs {
             joint_weighting: self.joint_weighting,
             steady_walking: !self.whole_walks,
             features: self.layout.unwrap_or_default(),
+            cross_rig: !self.no_cross_rig,
             ..TrainConfig::default()
         }
     }

@@ -61,7 +61,13 @@ pub fn paper_configurations() -> Vec<Configuration> {
 
 /// Our default and its variations, one change at a time.
 pub fn our_configurations() -> Vec<Configuration> {
-    let base = TrainConfig::default();
+    // These protocols score AMC walks of the enrolled skeleton layout only: the cross-rig model
+    // kept beside a default model would never be used (the joint-angle model is fitted the same
+    // without it), so it is not trained.
+    let base = TrainConfig {
+        cross_rig: false,
+        ..TrainConfig::default()
+    };
     let with = |change: &dyn Fn(&mut TrainConfig)| {
         let mut config = base.clone();
         change(&mut config);

@@ -49,6 +49,11 @@ pub struct TrainConfig {
     /// Default joint angles.
     #[serde(default, skip_serializing_if = "FeatureKind::is_default")]
     pub features: FeatureKind,
+    /// Keep beside a joint-angle model a model of segment directions of the same walks, which
+    /// scores walks captured on other rigs (a BVH of a person enrolled from AMC, say). Default on
+    /// (off for the paper's settings and in model files written before it existed).
+    #[serde(default)]
+    pub cross_rig: bool,
 }
 
 impl Default for TrainConfig {
@@ -69,6 +74,7 @@ impl Default for TrainConfig {
             joint_weighting: false,
             steady_walking: true,
             features: FeatureKind::JointAngles,
+            cross_rig: true,
         }
     }
 }
@@ -82,6 +88,7 @@ impl TrainConfig {
             restarts: 1,
             scaling: Scaling::Global,
             steady_walking: false,
+            cross_rig: false,
             ..TrainConfig::default()
         }
     }

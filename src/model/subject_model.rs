@@ -74,6 +74,10 @@ pub struct SubjectModel {
     /// model of the same walks, which generation uses; `None` otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generator: Option<Box<SubjectModel>>,
+    /// For a joint-angle model: a model of rig-independent segment directions of the same walks,
+    /// which scores walks captured on other rigs; `None` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_rig: Option<Box<SubjectModel>>,
     /// What enrollment modelled of each sample and what it found; `None` for models trained on
     /// plain feature matrices or written before enrollment reports existed.
     #[serde(default)]
@@ -255,6 +259,17 @@ impl SubjectModel {
             style,
             skeleton,
         })
+    }
+
+    /// Gives the model, and the models kept beside it, the subject id `subject`.
+    pub fn rename(&mut self, subject: &str) {
+        self.subject = subject.to_string();
+        for beside in [&mut self.generator, &mut self.cross_rig]
+            .into_iter()
+            .flatten()
+        {
+            beside.rename(subject);
+        }
     }
 
     /// The model as pretty JSON.

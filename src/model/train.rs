@@ -1,6 +1,7 @@
 //! Training a subject model from walks: features, normalisation, HMM fit.
 
 use super::config::TrainConfig;
+use super::enrollment::EnrollmentReport;
 use super::enrollment_plan::{plan_enrollment, training_pieces};
 use super::error::ModelError;
 use super::subject_model::{Calibration, MODEL_FORMAT_VERSION, SubjectModel, TrainingSummary};
@@ -12,6 +13,7 @@ use crate::generation::{GaitStyle, StyleWalk};
 use crate::hmm::{CovarianceKind, fit_with_progress};
 use crate::mocap::{Motion, Skeleton};
 use nalgebra::DMatrix;
+use std::borrow::Cow;
 
 /// Why a model of segment directions cannot generate when no joint-angle model could be kept
 /// beside it (its walks are on different skeletons).
@@ -197,6 +199,7 @@ pub(super) fn fit_features(
         style_error: Some("trained on plain feature matrices".into()),
         rig: None,
         generator: None,
+        cross_rig: None,
         enrollment: None,
         cohort: None,
     };
@@ -210,6 +213,74 @@ pub(super) fn fit_features(
     };
     Ok(model)
 }
+
+/// Raw features in `layout` of each training stretch.
+fn pieces_features(
+    walks: &[TrainingWalk<'_>],
+    pieces: &[(usize, Cow<'_, Motion>)],
+    layout: &FeatureLayout,
+) -> Result<Vec<DMatrix<f64>>, ModelError> {
+    pieces
+        .iter()
+        .map(|(walk, motion)| {
+            walk_features(walks[*walk].skeleton, motion, layout).map_err(|source| {
+                ModelError::Features {
+                    walk: walks[*walk].name.to_string(),
+                    source,
+                }
+            })
+        })
+        .collect()
+}
+
+/// The stretches' features grouped by the walk they come from, with the walk's name.
+fn grouped_by_walk(
+    walks: &[TrainingWalk<'_>],
+    pieces: &[(usize, Cow<'_, Motion>)],
+    features: &[DMatrix<f64>],
+) -> Vec<(String, Vec<DMatrix<f64>>)> {
+    let mut grouped: Vec<(String, Vec<DMatrix<f64>>)> = Vec::new();
+    let mut owner: Option<usize> = None;
+    for ((walk, _), x) in pieces.iter().zip(features) {
+        if owner != Some(*walk) {
+            grouped.push((walks[*walk].name.to_string(), Vec::new()));
+            owner = Some(*walk);
+        }
+        if let Some((_, group)) = grouped.last_mut() {
+            group.push(x.clone());
+        }
+    }
+    grouped
+}
+
+/// The model of segment directions kept beside a joint-angle model, fitted to the same stretches
+/// of the same walks; `None` when some walk's skeleton lacks a segment (the joint-angle model then
+/// scores walks of its own layout only).
+fn cross_rig_model(
+    subject: &str,
+    walks: &[TrainingWalk<'_>],
+    pieces: &[(usize, Cow<'_, Motion>)],
+    enrollment: &EnrollmentReport,
+    config: &TrainConfig,
+    progress: &dyn Fn(f64),
+) -> Option<SubjectModel> {
+    let segments = TrainConfig {
+        features: FeatureKind::Segments,
+        cross_rig: false,
+        ..config.clone()
+    };
+    let layout = training_layout(walks, FeatureKind::Segments).ok()?;
+    let features = pieces_features(walks, pieces, &layout).ok()?;
+    let grouped = grouped_by_walk(walks, pieces, &features);
+    let mut model = fit_features(subject, layout, &grouped, &segments, progress).ok()?;
+    model.enrollment = Some(enrollment.clone());
+    model.style_error = Some(SEGMENTS_SCORE_ONLY.to_string());
+    Some(model)
+}
+
+/// Why the segment model kept beside a joint-angle model has no style: its owner generates.
+const SEGMENTS_SCORE_ONLY: &str = "a model of segment directions kept beside a joint-angle model \
+     scores walks of other rigs; the joint-angle model generates";
 
 /// Trains `subject`'s model from walks.
 pub fn train_subject(
@@ -232,32 +303,20 @@ pub fn train_subject_with_progress(
     let layout = training_layout(walks, config.features)?;
     let enrollment = plan_enrollment(walks, config);
     let pieces = training_pieces(walks, &enrollment)?;
-    let features = pieces
-        .iter()
-        .map(|(walk, motion)| {
-            walk_features(walks[*walk].skeleton, motion, &layout).map_err(|source| {
-                ModelError::Features {
-                    walk: walks[*walk].name.to_string(),
-                    source,
-                }
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut grouped: Vec<(String, Vec<DMatrix<f64>>)> = Vec::new();
-    let mut owner: Option<usize> = None;
-    for ((walk, _), x) in pieces.iter().zip(&features) {
-        if owner != Some(*walk) {
-            grouped.push((walks[*walk].name.to_string(), Vec::new()));
-            owner = Some(*walk);
-        }
-        if let Some((_, group)) = grouped.last_mut() {
-            group.push(x.clone());
-        }
-    }
+    let features = pieces_features(walks, &pieces, &layout)?;
+    let grouped = grouped_by_walk(walks, &pieces, &features);
     progress(0.05);
+    let cross_rig = layout.kind == FeatureKind::JointAngles && config.cross_rig;
+    let share = if cross_rig { 0.55 } else { 0.85 };
     let mut model = fit_features(subject, layout, &grouped, config, &|p| {
-        progress(0.05 + 0.85 * p)
+        progress(0.05 + share * p)
     })?;
+    if cross_rig {
+        model.cross_rig = cross_rig_model(subject, walks, &pieces, &enrollment, config, &|p| {
+            progress(0.6 + 0.3 * p)
+        })
+        .map(Box::new);
+    }
     model.enrollment = Some(enrollment);
     progress(0.9);
     let learnt = if model.layout.kind == FeatureKind::Segments {
@@ -290,6 +349,7 @@ pub fn train_subject_with_progress(
         // Generation needs joint angles: a model of them on the same walks, kept beside.
         let angles = TrainConfig {
             features: FeatureKind::JointAngles,
+            cross_rig: false,
             ..config.clone()
         };
         match train_subject(subject, walks, &angles) {

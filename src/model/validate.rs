@@ -153,7 +153,32 @@ impl SubjectModel {
         if let Some(generator) = &self.generator {
             self.check_generator(generator)?;
         }
+        if let Some(cross_rig) = &self.cross_rig {
+            self.check_cross_rig(cross_rig)?;
+        }
         Ok(())
+    }
+
+    /// A kept cross-rig model belongs to a joint-angle model, is a sound model of segment
+    /// directions of the same subject, and keeps no model beside it of its own.
+    fn check_cross_rig(&self, cross_rig: &SubjectModel) -> Result<(), ModelError> {
+        use crate::features::FeatureKind;
+        if self.layout.kind != FeatureKind::JointAngles {
+            return Err(bad("cross_rig", "only joint-angle models keep one"));
+        }
+        if cross_rig.layout.kind != FeatureKind::Segments
+            || cross_rig.generator.is_some()
+            || cross_rig.cross_rig.is_some()
+            || cross_rig.subject != self.subject
+        {
+            return Err(bad(
+                "cross_rig",
+                "must be a model of segment directions of the same subject with no model beside it",
+            ));
+        }
+        cross_rig
+            .validate()
+            .map_err(|e| bad("cross_rig", e.to_string()))
     }
 
     /// A kept generation model belongs to a model of segment directions, is a sound joint-angle
@@ -168,11 +193,12 @@ impl SubjectModel {
         }
         if generator.layout.kind != FeatureKind::JointAngles
             || generator.generator.is_some()
+            || generator.cross_rig.is_some()
             || generator.subject != self.subject
         {
             return Err(bad(
                 "generator",
-                "must be a joint-angle model of the same subject without a generator",
+                "must be a joint-angle model of the same subject with no model beside it",
             ));
         }
         generator

@@ -18,9 +18,11 @@ use std::sync::{Arc, Mutex};
 /// Most states a compact model handles (the screening kernels are unrolled per state count).
 pub const MAX_COMPACT_STATES: usize = 8;
 
-/// Bytes written since models carry where frozen channels are scored; [`MAGIC_V2`] bytes (without
-/// that) and [`MAGIC_V1`] bytes (without cohort statistics either) still read.
-const MAGIC: &[u8; 4] = b"GKC3";
+/// Bytes written since models carry the compact form of their cross-rig model; [`MAGIC_V3`] bytes
+/// (without it), [`MAGIC_V2`] bytes (without where frozen channels are scored either) and
+/// [`MAGIC_V1`] bytes (without cohort statistics either) still read.
+const MAGIC: &[u8; 4] = b"GKC4";
+const MAGIC_V3: &[u8; 4] = b"GKC3";
 const MAGIC_V2: &[u8; 4] = b"GKC2";
 const MAGIC_V1: &[u8; 4] = b"GKC1";
 
@@ -40,6 +42,9 @@ pub struct CompactModel {
     /// [`SubjectModel::thaw`] does: the model's mean pose where it saw the channel move, NaN where
     /// the probe's own value is kept. Empty for bytes written before (frozen channels keep theirs).
     frozen_at: Box<[f32]>,
+    /// The compact form of the model of segment directions kept beside a joint-angle model, which
+    /// screens walks of other rigs.
+    cross_rig: Option<Box<CompactModel>>,
 }
 
 impl PartialEq for CompactModel {
@@ -53,6 +58,7 @@ impl PartialEq for CompactModel {
             && self.cohort == other.cohort
             && self.slab == other.slab
             && bits(&self.frozen_at) == bits(&other.frozen_at)
+            && self.cross_rig == other.cross_rig
     }
 }
 
@@ -93,8 +99,22 @@ impl Layouts {
 pub struct CompactError(String);
 
 impl CompactModel {
-    /// The compact form of `model`, or `None` when it cannot have one (full or PPCA covariance,
-    /// PCA features, or more than [`MAX_COMPACT_STATES`] states): such models are scored exactly.
+    /// The compact form of `model` with that of the cross-rig model kept beside it (when that
+    /// one has a compact form), their layouts shared through `layouts`; `None` as for
+    /// [`CompactModel::from_model`].
+    pub fn of_model(model: &SubjectModel, layouts: &Layouts) -> Option<CompactModel> {
+        let mut compact = CompactModel::from_model(model, layouts.intern(&model.layout))?;
+        compact.cross_rig = model
+            .cross_rig
+            .as_deref()
+            .and_then(|beside| CompactModel::from_model(beside, layouts.intern(&beside.layout)))
+            .map(Box::new);
+        Some(compact)
+    }
+
+    /// The compact form of `model` alone (without its cross-rig model), or `None` when it
+    /// cannot have one (full or PPCA covariance, PCA features, or more than
+    /// [`MAX_COMPACT_STATES`] states): such models are scored exactly.
     pub fn from_model(model: &SubjectModel, layout: Arc<FeatureLayout>) -> Option<CompactModel> {
         let hmm = &model.hmm;
         let (states, dims) = (hmm.n_states(), hmm.n_features());
@@ -155,6 +175,7 @@ impl CompactModel {
             cohort: model.cohort.as_ref().map(|c| (c.mean, c.sd)),
             slab: slab.into_boxed_slice(),
             frozen_at,
+            cross_rig: None,
         })
     }
 
@@ -180,6 +201,11 @@ impl CompactModel {
     /// The calibration reference of the normalised score.
     pub fn reference(&self) -> f64 {
         self.reference
+    }
+
+    /// The compact form of the cross-rig model kept beside this one, when there is one.
+    pub fn cross_rig(&self) -> Option<&CompactModel> {
+        self.cross_rig.as_deref()
     }
 
     /// The model's Z-norm statistics, when it has them.
@@ -242,14 +268,17 @@ impl CompactModel {
         out
     }
 
-    /// Bytes in memory, slab and header.
+    /// Bytes in memory, slab and header (the cross-rig form's included).
     pub fn memory_bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + (self.slab.len() + self.frozen_at.len()) * 4
+        std::mem::size_of::<Self>()
+            + (self.slab.len() + self.frozen_at.len()) * 4
+            + self.cross_rig.as_ref().map_or(0, |c| c.memory_bytes())
     }
 
     /// The storable form: magic, state and channel counts, reference, cohort mean and spread (NaN
     /// without statistics), the layout as JSON (length first), the slab, then where frozen
-    /// channels are scored (one value per channel, NaN for the probe's own); little endian.
+    /// channels are scored (one value per channel, NaN for the probe's own), then the cross-rig
+    /// form's bytes (length first, 0 without one); little endian.
     pub fn to_bytes(&self) -> Vec<u8> {
         let layout = serde_json::to_vec(&*self.layout).unwrap_or_default();
         let mut out = Vec::with_capacity(24 + layout.len() + self.slab.len() * 4);
@@ -273,11 +302,28 @@ impl CompactModel {
         for value in frozen_at.iter() {
             out.extend_from_slice(&value.to_le_bytes());
         }
+        let cross_rig = self
+            .cross_rig
+            .as_ref()
+            .map(|c| c.to_bytes())
+            .unwrap_or_default();
+        out.extend_from_slice(&(cross_rig.len() as u32).to_le_bytes());
+        out.extend_from_slice(&cross_rig);
         out
     }
 
     /// Reads [`CompactModel::to_bytes`] output, sharing its layout through `layouts`.
     pub fn from_bytes(bytes: &[u8], layouts: &Layouts) -> Result<CompactModel, CompactError> {
+        CompactModel::parse(bytes, layouts, true)
+    }
+
+    /// [`CompactModel::from_bytes`], refusing a cross-rig form unless `beside_allowed` (a
+    /// cross-rig form keeps none of its own, so parsing never nests deeper than one level).
+    fn parse(
+        bytes: &[u8],
+        layouts: &Layouts,
+        beside_allowed: bool,
+    ) -> Result<CompactModel, CompactError> {
         let fail = |why: &str| CompactError(why.to_string());
         let word = |at: usize| -> Result<u32, CompactError> {
             bytes
@@ -291,10 +337,11 @@ impl CompactModel {
                 .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
                 .ok_or_else(|| fail("truncated header"))
         };
-        let (with_cohort, with_frozen) = match bytes.get(..4) {
-            Some(magic) if magic == MAGIC => (true, true),
-            Some(magic) if magic == MAGIC_V2 => (true, false),
-            Some(magic) if magic == MAGIC_V1 => (false, false),
+        let (with_cohort, with_frozen, with_cross_rig) = match bytes.get(..4) {
+            Some(magic) if magic == MAGIC => (true, true, true),
+            Some(magic) if magic == MAGIC_V3 => (true, true, false),
+            Some(magic) if magic == MAGIC_V2 => (true, false, false),
+            Some(magic) if magic == MAGIC_V1 => (false, false, false),
             _ => return Err(fail("missing header")),
         };
         let (states, dims) = (word(4)? as usize, word(8)? as usize);
@@ -327,9 +374,30 @@ impl CompactModel {
         let body = &bytes[body_at..];
         let slab_bytes = Self::slab_len(states, dims) * 4;
         let frozen_bytes = if with_frozen { dims * 4 } else { 0 };
-        if body.len() != slab_bytes + frozen_bytes {
-            return Err(fail("wrong length"));
-        }
+        let own_bytes = slab_bytes + frozen_bytes;
+        let cross_rig = if with_cross_rig {
+            let len = body
+                .get(own_bytes..own_bytes + 4)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+                .ok_or_else(|| fail("truncated cross-rig length"))?;
+            let nested = body
+                .get(own_bytes + 4..)
+                .filter(|nested| nested.len() == len)
+                .ok_or_else(|| fail("wrong length"))?;
+            match nested {
+                [] => None,
+                _ if !beside_allowed => {
+                    return Err(fail("a cross-rig form keeps no cross-rig form of its own"));
+                }
+                nested => Some(Box::new(CompactModel::parse(nested, layouts, false)?)),
+            }
+        } else {
+            if body.len() != own_bytes {
+                return Err(fail("wrong length"));
+            }
+            None
+        };
+        let body = &body[..own_bytes];
         let floats = |bytes: &[u8]| -> Box<[f32]> {
             bytes
                 .chunks_exact(4)
@@ -352,6 +420,7 @@ impl CompactModel {
             cohort,
             slab,
             frozen_at,
+            cross_rig,
         })
     }
 }

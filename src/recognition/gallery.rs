@@ -124,20 +124,30 @@ pub fn shortlist_gallery_with(
     prescreen: &PrescreenPolicy,
 ) -> Result<Vec<usize>, ModelError> {
     let mut exact = Vec::new();
-    let mut groups: Vec<(&FeatureLayout, Vec<usize>)> = Vec::new();
+    let mut own: Groups<'_> = Vec::new();
     for (index, entry) in entries.iter().enumerate() {
         match entry {
             GalleryEntry::Exact(_) => exact.push(index),
-            GalleryEntry::Compact(compact) => {
-                let layout = &**compact.layout();
-                match groups
-                    .iter_mut()
-                    .find(|(l, _)| std::ptr::eq(*l, layout) || **l == *layout)
-                {
-                    Some((_, members)) => members.push(index),
-                    None => groups.push((layout, vec![index])),
-                }
+            GalleryEntry::Compact(compact) => join(&mut own, compact, index),
+        }
+    }
+    // Models of a layout the probe lacks score it with the cross-rig models kept beside them.
+    let mut groups: Groups<'_> = Vec::new();
+    for (layout, members) in own {
+        if probe.raw(layout).is_ok() {
+            groups.push((layout, members));
+            continue;
+        }
+        let (beside, alone): (Vec<_>, Vec<_>) = members
+            .into_iter()
+            .partition(|(_, compact)| compact.cross_rig().is_some());
+        for (index, compact) in beside {
+            if let Some(cross_rig) = compact.cross_rig() {
+                join(&mut groups, cross_rig, index);
             }
+        }
+        if !alone.is_empty() {
+            groups.push((layout, alone));
         }
     }
     let mut first_error = None;
@@ -150,6 +160,8 @@ pub fn shortlist_gallery_with(
                 continue;
             }
         };
+        let (mut members, mut compact): (Vec<usize>, Vec<&CompactModel>) =
+            members.into_iter().unzip();
         let ubm_frames = backgrounds
             .iter()
             .find(|ubm| normalisation == ScoreNormalisation::Ubm && ubm.layout == *layout)
@@ -158,14 +170,6 @@ pub fn shortlist_gallery_with(
             .as_deref()
             .and_then(|frames| Probe::with_background(raw, frames))
             .unwrap_or_else(|| Probe::new(raw));
-        let mut compact: Vec<&CompactModel> = members
-            .iter()
-            .filter_map(|&i| match entries[i] {
-                GalleryEntry::Compact(compact) => Some(compact),
-                GalleryEntry::Exact(_) => None,
-            })
-            .collect();
-        let mut members = members;
         if let Some(passed_on) = prescreen.keep(compact.len())
             && let Some(sampled) = SampledProbe::new(raw, ubm_frames.as_deref())
         {
@@ -196,6 +200,21 @@ pub fn shortlist_gallery_with(
         return Err(error);
     }
     Ok(exact)
+}
+
+/// Compact models by layout, each with the index of the gallery entry it scores for.
+type Groups<'a> = Vec<(&'a FeatureLayout, Vec<(usize, &'a CompactModel)>)>;
+
+/// Adds `compact` (scoring for entry `index`) to the group of its layout.
+fn join<'a>(groups: &mut Groups<'a>, compact: &'a CompactModel, index: usize) {
+    let layout = &**compact.layout();
+    match groups
+        .iter_mut()
+        .find(|(l, _)| std::ptr::eq(*l, layout) || **l == *layout)
+    {
+        Some((_, members)) => members.push((index, compact)),
+        None => groups.push((layout, vec![(index, compact)])),
+    }
 }
 
 /// The `keep` best of `members` (with their compact models) by the prescreen, plus those it
@@ -286,7 +305,21 @@ pub fn finish_with_backgrounds(
     Ok(decide(candidates, quality, options))
 }
 
-/// Exact normalised scores of the probe under every model whose layout it has, best first;
+/// The model of `model`'s subject that reads the probe: `model` itself when the probe has its
+/// layout, else the cross-rig model kept beside it when the probe has that layout (a walk of
+/// another rig); the probe's features in the chosen layout are computed.
+fn reading<'m>(model: &'m SubjectModel, probe: &mut ProbeFeatures) -> &'m SubjectModel {
+    if probe.raw(&model.layout).is_err()
+        && let Some(cross_rig) = model.cross_rig.as_deref()
+        && probe.raw(&cross_rig.layout).is_ok()
+    {
+        return cross_rig;
+    }
+    model
+}
+
+/// Exact normalised scores of the probe under every model whose layout it has (or whose
+/// cross-rig model's layout it has), best first;
 /// fails only if none can score it. `backgrounds` are the universal background models of
 /// [`ScoreNormalisation::Ubm`], one per layout: each model is compared with the one of its own
 /// layout, so models of different layouts in one gallery are judged on the same footing.
@@ -296,9 +329,8 @@ pub fn score_exactly(
     normalisation: ScoreNormalisation,
     backgrounds: &[&SubjectModel],
 ) -> Result<Vec<Candidate>, ModelError> {
-    for model in models {
-        let _ = probe.raw(&model.layout);
-    }
+    let models: Vec<&SubjectModel> = models.iter().map(|model| reading(model, probe)).collect();
+    let models = &models[..];
     let ubms: Vec<&SubjectModel> = match normalisation {
         ScoreNormalisation::Ubm => backgrounds
             .iter()

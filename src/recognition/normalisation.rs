@@ -249,11 +249,14 @@ fn capture_name(walk: &str) -> &str {
     file.split('.').next().unwrap_or(file)
 }
 
-/// Stores the model's Z-norm statistics on the shipped cohort (left as they were when the
-/// cohort cannot score it).
+/// Stores the model's Z-norm statistics on the shipped cohort, and those of the cross-rig model
+/// kept beside it (each left as it was when the cohort cannot score it).
 pub fn calibrate(model: &mut SubjectModel) {
     if let Some(stats) = cohort_stats(model, Cohort::shipped()) {
         model.cohort = Some(stats);
+    }
+    if let Some(cross_rig) = model.cross_rig.as_deref_mut() {
+        calibrate(cross_rig);
     }
 }
 

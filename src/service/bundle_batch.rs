@@ -222,7 +222,7 @@ impl Service {
                         ),
                     });
                     if let Some((version, pipeline, mut model)) = checked.active {
-                        model.subject = id.clone();
+                        model.rename(&id);
                         prepared.entries.push(RegisteredModel::from_model(
                             id,
                             version,

@@ -187,7 +187,7 @@ fn check_payload(
                 crate::features::FeatureError::LayoutMismatch { missing, extra }
             )));
         }
-        parsed.subject = request.id.clone();
+        parsed.rename(&request.id);
         if Some(model.version) == payload.active_version {
             active = Some((model.version, model.pipeline.clone(), parsed.clone()));
         }
@@ -198,8 +198,7 @@ fn check_payload(
             pipeline: model.pipeline,
             sample_ids: model.sample_ids.to_string(),
             fit_report_json: serde_json::to_string(&parsed.fit_report).unwrap_or_default(),
-            compact: CompactModel::from_model(&parsed, layouts.intern(&parsed.layout))
-                .map(|compact| compact.to_bytes()),
+            compact: CompactModel::of_model(&parsed, layouts).map(|compact| compact.to_bytes()),
             // The model as this build reads it (validated), not the bundle's text.
             model_json: serde_json::to_string(&parsed)
                 .map_err(|e| ServiceError::Internal(e.to_string()))?,

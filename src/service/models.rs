@@ -41,7 +41,7 @@ fn registry_entries(
         };
         match SubjectModel::from_json(json) {
             Ok(mut model) => {
-                model.subject = row.subject_id.clone();
+                model.rename(&row.subject_id);
                 let entry = RegisteredModel::from_model(
                     row.subject_id,
                     row.version,
@@ -103,7 +103,7 @@ impl Service {
         model: SubjectModel,
     ) {
         let mut model = model;
-        model.subject = subject_id.to_string();
+        model.rename(subject_id);
         let model = Arc::new(model);
         self.models.insert(subject_id, version, Arc::clone(&model));
         self.registry.upsert(RegisteredModel::from_model(
@@ -117,8 +117,7 @@ impl Service {
 
     /// The stored compact form of a model, when it has one.
     pub(crate) fn compact_bytes(&self, model: &SubjectModel) -> Option<Vec<u8>> {
-        CompactModel::from_model(model, self.registry.layouts().intern(&model.layout))
-            .map(|compact| compact.to_bytes())
+        CompactModel::of_model(model, self.registry.layouts()).map(|compact| compact.to_bytes())
     }
 
     /// Takes a subject out of the registry and the model cache; whether it was registered.
@@ -150,7 +149,7 @@ impl Service {
             .cpu
             .run(move || {
                 SubjectModel::from_json(&row.model_json).map(|mut model| {
-                    model.subject = subject_id;
+                    model.rename(&subject_id);
                     Arc::new(model)
                 })
             })

@@ -40,7 +40,7 @@ impl RegisteredModel {
         model: Arc<SubjectModel>,
         layouts: &Layouts,
     ) -> RegisteredModel {
-        let scoring = match CompactModel::from_model(&model, layouts.intern(&model.layout)) {
+        let scoring = match CompactModel::of_model(&model, layouts) {
             Some(compact) => Scoring::Compact(compact),
             None => Scoring::Exact(model),
         };

@@ -81,7 +81,7 @@ impl Service {
             .map_err(|e| {
                 ServiceError::NotReady(format!("model version {version} cannot be used: {e}"))
             })?;
-        model.subject = subject_id.to_string();
+        model.rename(subject_id);
         let compact = self.compact_bytes(&model);
         self.store()
             .activate_model(subject_id, version, compact.as_deref())

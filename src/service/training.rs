@@ -64,13 +64,15 @@ impl JobState {
     }
 }
 
-/// The pipeline identifier stored with every version: crate version, model format, HMM settings.
-pub fn pipeline_id(config: &TrainConfig) -> String {
+/// The pipeline identifier stored with every version: crate version, model format, feature
+/// layout (`+segments` when a cross-rig model is kept beside), HMM settings.
+pub fn pipeline_id(config: &TrainConfig, cross_rig: bool) -> String {
     format!(
-        "gaitkeeper/{}; model-format/{}; features/{}; hmm/{}-states {:?} {:?}; restarts/{}; seed/{}",
+        "gaitkeeper/{}; model-format/{}; features/{}{}; hmm/{}-states {:?} {:?}; restarts/{}; seed/{}",
         env!("CARGO_PKG_VERSION"),
         MODEL_FORMAT_VERSION,
         config.features.name(),
+        if cross_rig { "+segments" } else { "" },
         config.n_states,
         config.covariance,
         config.topology,
@@ -326,7 +328,7 @@ impl Service {
         reporter.abort();
         let trained = trained??;
         let _writes = self.registry_writes.lock().await;
-        let pipeline = pipeline_id(&trained_with);
+        let pipeline = pipeline_id(&trained_with, trained.cross_rig.is_some());
         let row = ModelRow {
             subject_id: job.subject_id.clone(),
             version: 0,
