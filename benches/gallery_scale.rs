@@ -90,7 +90,7 @@ fn main() {
             .into_par_iter()
             .map(|i| {
                 let model = support::member(&real, i);
-                CompactModel::from_model(&model, layouts.intern(&model.layout)).expect("diagonal")
+                CompactModel::of_model(&model, &layouts).expect("diagonal")
             })
             .collect();
         let build_s = build.elapsed().as_secs_f64();

@@ -134,7 +134,7 @@ async fn populate(url: &str, size: usize) {
         for index in start..(start + BATCH).min(size) {
             let model = support::member(&real, index);
             let id = model.subject.clone();
-            let compact = CompactModel::from_model(&model, layouts.intern(&model.layout))
+            let compact = CompactModel::of_model(&model, &layouts)
                 .expect("diagonal")
                 .to_bytes();
             sqlx::query(

@@ -179,7 +179,7 @@ fn the_cross_rig_form_travels_with_the_compact_model() {
 /// within-subject standard deviation per channel and its spreads scaled by up to ±10 %.
 fn synthetic(real: &[SubjectModel], index: usize) -> SubjectModel {
     let mut model = real[index % real.len()].clone();
-    model.subject = format!("syn{index:03}");
+    model.rename(&format!("syn{index:03}"));
     for d in 0..model.normalisation.dims() {
         let wave = ((index * 31 + d * 17) as f64 * 0.618).sin();
         let scale = model.normalisation.scale[d];

@@ -292,7 +292,7 @@ async fn normalisation_statistics_survive_a_bundle() {
     let service = Arc::new(Service::open(config).await.expect("open"));
     let who = service.authenticate(KEY, None).await.expect("key");
     let mut model = gallery()[0].clone();
-    model.subject = "s-07".into();
+    model.rename("s-07");
     let stats = model.cohort.clone().expect("stats");
     let value: serde_json::Value = serde_json::from_str(&model.to_json()).expect("json");
     let payload = serde_json::json!({

@@ -73,19 +73,26 @@ fn four_models() -> Vec<SubjectModel> {
 
 /// Gallery member `index`: the real models first, then synthetic subjects, each a copy of a real
 /// model with its mean pose shifted by half a within-subject standard deviation per channel and
-/// its spreads widened by up to 20 % (deterministic; narrower would go under the scale floor).
+/// its spreads widened by up to 20 % (deterministic; narrower would go under the scale floor),
+/// and its cross-rig model likewise.
 pub fn member(real: &[SubjectModel], index: usize) -> SubjectModel {
     if index < real.len() {
         return real[index].clone();
     }
     let mut rng = ChaCha8Rng::seed_from_u64(index as u64);
     let mut model = real[index % real.len()].clone();
-    model.subject = format!("syn{index:06}");
+    model.rename(&format!("syn{index:06}"));
     let shift = Normal::new(0.0, 0.5).expect("normal");
-    for d in 0..model.normalisation.dims() {
-        let scale = model.normalisation.scale[d];
-        model.normalisation.mean[d] += shift.sample(&mut rng) * scale;
-        model.normalisation.scale[d] = scale * rng.random_range(1.0..1.2);
+    let mut perturb = |normalisation: &mut gaitkeeper::features::Normalisation| {
+        for d in 0..normalisation.dims() {
+            let scale = normalisation.scale[d];
+            normalisation.mean[d] += shift.sample(&mut rng) * scale;
+            normalisation.scale[d] = scale * rng.random_range(1.0..1.2);
+        }
+    };
+    perturb(&mut model.normalisation);
+    if let Some(cross_rig) = model.cross_rig.as_deref_mut() {
+        perturb(&mut cross_rig.normalisation);
     }
     model
 }

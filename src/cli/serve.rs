@@ -92,6 +92,11 @@ pub struct ServeArgs {
     /// EM restarts when training (fewer is faster).
     #[arg(long, env = "GAITKEEPER_TRAIN_RESTARTS")]
     train_restarts: Option<usize>,
+    /// Train AMC subjects without the model of segment directions kept beside their joint-angle
+    /// model: smaller models and registry entries, but their walks of other rigs (BVH) are then
+    /// refused as `layout-mismatch`.
+    #[arg(long, env = "GAITKEEPER_NO_CROSS_RIG")]
+    no_cross_rig: bool,
     /// Seconds a replica holds a training job without renewing its lease; a job whose replica
     /// died is taken over by another one after this.
     #[arg(long, env = "GAITKEEPER_JOB_LEASE_S", default_value_t = 30.0)]
@@ -216,6 +221,7 @@ async fn serve(args: &ServeArgs) -> Result<()> {
     if let Some(restarts) = args.train_restarts {
         config.train.restarts = restarts.max(1);
     }
+    config.train.cross_rig = !args.no_cross_rig;
     config.bootstrap_admin_key = std::env::var("GAITKEEPER_ADMIN_KEY").ok();
     if let Some(threshold) = args.threshold {
         anyhow::ensure!(threshold.is_finite(), "--threshold must be a finite number");
