@@ -90,7 +90,12 @@ fn main() {
             .into_par_iter()
             .map(|i| {
                 let model = support::member(&real, i);
-                CompactModel::of_model(&model, &layouts).expect("diagonal")
+                if std::env::var_os("GK_GALLERY_PRIMARY_ONLY").is_some() {
+                    CompactModel::from_model(&model, layouts.intern(&model.layout))
+                        .expect("diagonal")
+                } else {
+                    CompactModel::of_model(&model, &layouts).expect("diagonal")
+                }
             })
             .collect();
         let build_s = build.elapsed().as_secs_f64();
