@@ -131,19 +131,31 @@ pub fn shortlist_gallery_with(
             GalleryEntry::Compact(compact) => join(&mut own, compact, index),
         }
     }
-    // Models of a layout the probe lacks score it with the cross-rig models kept beside them.
+    // Models of a layout the probe lacks score it with the cross-rig models kept beside them, when
+    // the probe has their layout (else they stay, to report why the probe does not fit).
     let mut groups: Groups<'_> = Vec::new();
+    let mut readable: Vec<(&FeatureLayout, bool)> = Vec::new();
     for (layout, members) in own {
         if probe.raw(layout).is_ok() {
             groups.push((layout, members));
             continue;
         }
-        let (beside, alone): (Vec<_>, Vec<_>) = members
-            .into_iter()
-            .partition(|(_, compact)| compact.cross_rig().is_some());
-        for (index, compact) in beside {
-            if let Some(cross_rig) = compact.cross_rig() {
-                join(&mut groups, cross_rig, index);
+        let mut alone = Vec::new();
+        for (index, compact) in members {
+            let beside = compact.cross_rig().filter(|beside| {
+                let layout = &**beside.layout();
+                match readable.iter().find(|(l, _)| std::ptr::eq(*l, layout)) {
+                    Some(&(_, reads)) => reads,
+                    None => {
+                        let reads = probe.raw(layout).is_ok();
+                        readable.push((layout, reads));
+                        reads
+                    }
+                }
+            });
+            match beside {
+                Some(beside) => join(&mut groups, beside, index),
+                None => alone.push((index, compact)),
             }
         }
         if !alone.is_empty() {
