@@ -86,18 +86,25 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|");
     for &size in &sizes {
         let build = Instant::now();
-        let compact: Vec<CompactModel> = (0..size)
+        let one_pass = std::env::var_os("GK_GALLERY_ONE_PASS").is_some();
+        let mut compact: Vec<CompactModel> = (0..size)
             .into_par_iter()
             .map(|i| {
                 let model = support::member(&real, i);
-                if std::env::var_os("GK_GALLERY_PRIMARY_ONLY").is_some() {
-                    CompactModel::from_model(&model, layouts.intern(&model.layout))
-                        .expect("diagonal")
+                if one_pass {
+                    CompactModel::of_model(&model, &layouts)
                 } else {
-                    CompactModel::of_model(&model, &layouts).expect("diagonal")
+                    CompactModel::from_model(&model, layouts.intern(&model.layout))
                 }
+                .expect("diagonal")
             })
             .collect();
+        if !one_pass && std::env::var_os("GK_GALLERY_PRIMARY_ONLY").is_none() {
+            compact
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, c)| c.attach_cross_rig(&support::member(&real, i), &layouts));
+        }
         let build_s = build.elapsed().as_secs_f64();
         let bytes = compact.iter().map(|c| c.memory_bytes()).sum::<usize>() / size.max(1);
         let rss = support::rss_mib();

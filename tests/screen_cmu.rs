@@ -173,6 +173,14 @@ fn the_cross_rig_form_travels_with_the_compact_model() {
     let mut short = bytes.clone();
     short.pop();
     assert!(CompactModel::from_bytes(&short, &layouts).is_err());
+    // Read in a batch (own forms first, then the cross-rig ones): the same models and errors.
+    let batch = CompactModel::from_bytes_batch(
+        [&bytes[..], &deeper[..], &nested[..], &short[..]],
+        &layouts,
+    );
+    assert_eq!(batch[0].as_ref().unwrap(), &compact);
+    assert!(batch[1].is_err() && batch[3].is_err());
+    assert_eq!(batch[2].as_ref().unwrap(), cross_rig);
 }
 
 /// A synthetic subject around one of the real models: its mean pose shifted by up to half a
