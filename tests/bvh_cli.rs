@@ -102,3 +102,41 @@ fn a_bvh_walk_is_sniffed_without_its_extension() {
     assert_eq!(summary["dofs"], 90);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn another_persons_bvh_walk_among_a_subjects_walks_is_reported() {
+    let dir = std::env::temp_dir().join(format!("gaitkeeper-bvh-mismatch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("m.json");
+    // The walk-mismatch check of a segment model runs on the joint-angle model of the same walks.
+    let sets: [([(&str, &str); 3], Option<&str>); 5] = [
+        ([("07", "01"), ("07", "02"), ("02", "01")], Some("02_01")),
+        ([("07", "03"), ("07", "04"), ("05", "01")], Some("05_01")),
+        ([("07", "05"), ("07", "06"), ("06", "01")], Some("06_01")),
+        ([("07", "01"), ("07", "02"), ("07", "03")], None),
+        ([("07", "04"), ("07", "05"), ("07", "07")], None),
+    ];
+    for (walks, odd) in sets {
+        let mut args: Vec<std::ffi::OsString> = vec!["train".into()];
+        args.extend(
+            walks
+                .iter()
+                .map(|(s, t)| common::bvh_path(s, t).into_os_string()),
+        );
+        args.extend(["--out".into(), out.clone().into_os_string()]);
+        let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let stderr = String::from_utf8(gaitkeeper(&refs).stderr).unwrap();
+        let warned: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.contains("does not fit this subject's other walks"))
+            .collect();
+        match odd {
+            Some(walk) => {
+                assert_eq!(warned.len(), 1, "{walks:?}: {stderr}");
+                assert!(warned[0].contains(walk), "{walks:?}: {stderr}");
+            }
+            None => assert!(warned.is_empty(), "{walks:?}: {stderr}"),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -48,13 +48,17 @@ pub struct BackgroundWalk {
 
 /// Runs the enrollment checks on a model trained from `walks` and adds their warnings to its
 /// enrollment report. `background` holds other people's walks (those in another layout are
-/// skipped).
+/// skipped). The walk-mismatch check of a model of segment directions runs on the joint-angle
+/// model kept beside it, when there is one (walks of one rig).
 pub fn check_enrollment(
     model: &mut SubjectModel,
     walks: &[TrainingWalk<'_>],
     background: &[BackgroundWalk],
 ) -> Result<(), ModelError> {
-    let mut warnings = mismatched_walks(model, walks)?;
+    // Joint angles tell people apart better than segment directions: a model of segment
+    // directions is checked through the joint-angle model of the same walks kept beside it.
+    let judge = model.generator.as_deref().unwrap_or(model);
+    let mut warnings = mismatched_walks(judge, walks)?;
     warnings.extend(broad_model(model, background)?);
     if let Some(report) = model.enrollment.as_mut() {
         report.warnings.extend(warnings);
