@@ -103,13 +103,16 @@ fn a_bvh_walk_is_sniffed_without_its_extension() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Three walks, as (subject, trial).
+type Walks = [(&'static str, &'static str); 3];
+
 #[test]
 fn another_persons_bvh_walk_among_a_subjects_walks_is_reported() {
     let dir = std::env::temp_dir().join(format!("gaitkeeper-bvh-mismatch-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("m.json");
     // The walk-mismatch check of a segment model runs on the joint-angle model of the same walks.
-    let sets: [([(&str, &str); 3], Option<&str>); 5] = [
+    let sets: [(Walks, Option<&str>); 5] = [
         ([("07", "01"), ("07", "02"), ("02", "01")], Some("02_01")),
         ([("07", "03"), ("07", "04"), ("05", "01")], Some("05_01")),
         ([("07", "05"), ("07", "06"), ("06", "01")], Some("06_01")),
