@@ -194,10 +194,11 @@ impl Service {
                     .collect();
                 let mut prepared = Prepared {
                     imported: Vec::with_capacity(checked.len()),
-                    entries: Vec::with_capacity(checked.len()),
+                    entries: Vec::new(),
                     audit: Vec::with_capacity(checked.len()),
                 };
                 let mut ids = HashSet::new();
+                let mut active = Vec::with_capacity(checked.len());
                 let at = now_ms();
                 for (index, result) in checked.into_iter().enumerate() {
                     let checked = result.map_err(|e| (index, subject_of(&batch[index]), e))?;
@@ -223,16 +224,11 @@ impl Service {
                     });
                     if let Some((version, pipeline, mut model)) = checked.active {
                         model.rename(&id);
-                        prepared.entries.push(RegisteredModel::from_model(
-                            id,
-                            version,
-                            pipeline,
-                            Arc::new(model),
-                            &layouts,
-                        ));
+                        active.push((id, version, pipeline, Arc::new(model)));
                     }
                     prepared.imported.push(checked.imported);
                 }
+                prepared.entries = RegisteredModel::from_models(active, &layouts);
                 Ok(prepared)
             })
             .await

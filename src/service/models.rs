@@ -20,9 +20,18 @@ fn registry_entries(
 ) -> (Vec<RegisteredModel>, Vec<Backfill>) {
     let mut entries = Vec::with_capacity(rows.len());
     let mut backfill = Vec::new();
+    // Decoded together, so that the forms every probe screens lie side by side in memory.
+    let mut decoded = CompactModel::from_bytes_batch(
+        rows.iter().filter_map(|row| row.compact.as_deref()),
+        layouts,
+    )
+    .into_iter();
     for row in rows {
-        if let Some(bytes) = &row.compact {
-            match CompactModel::from_bytes(bytes, layouts) {
+        if row.compact.is_some() {
+            let Some(decoded) = decoded.next() else {
+                continue;
+            };
+            match decoded {
                 Ok(compact) => entries.push(RegisteredModel {
                     subject_id: row.subject_id,
                     version: row.version,

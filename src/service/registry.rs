@@ -31,6 +31,9 @@ pub struct RegisteredModel {
     pub scoring: Scoring,
 }
 
+/// What a registry entry is made from: subject id, active version, pipeline, full model.
+pub type ActiveModel = (String, i64, String, Arc<SubjectModel>);
+
 impl RegisteredModel {
     /// The entry of a full model: compact when it has a compact form.
     pub fn from_model(
@@ -40,16 +43,38 @@ impl RegisteredModel {
         model: Arc<SubjectModel>,
         layouts: &Layouts,
     ) -> RegisteredModel {
-        let scoring = match CompactModel::of_model(&model, layouts) {
-            Some(compact) => Scoring::Compact(compact),
-            None => Scoring::Exact(model),
-        };
-        RegisteredModel {
-            subject_id,
-            version,
-            pipeline,
-            scoring,
+        let mut entries =
+            RegisteredModel::from_models(vec![(subject_id, version, pipeline, model)], layouts);
+        entries.swap_remove(0)
+    }
+
+    /// The entries of many full models, their own compact forms built first and the cross-rig
+    /// forms after, so that the forms every probe screens lie side by side in memory.
+    pub fn from_models(models: Vec<ActiveModel>, layouts: &Layouts) -> Vec<RegisteredModel> {
+        let mut compact: Vec<Option<CompactModel>> = models
+            .iter()
+            .map(|(_, _, _, model)| CompactModel::from_model(model, layouts.intern(&model.layout)))
+            .collect();
+        for (compact, (_, _, _, model)) in compact.iter_mut().zip(&models) {
+            if let Some(compact) = compact {
+                compact.attach_cross_rig(model, layouts);
+            }
         }
+        models
+            .into_iter()
+            .zip(compact)
+            .map(
+                |((subject_id, version, pipeline, model), compact)| RegisteredModel {
+                    subject_id,
+                    version,
+                    pipeline,
+                    scoring: match compact {
+                        Some(compact) => Scoring::Compact(compact),
+                        None => Scoring::Exact(model),
+                    },
+                },
+            )
+            .collect()
     }
 }
 
