@@ -137,7 +137,7 @@ pub fn shortlist_gallery_with(
     let mut readable: Vec<(&FeatureLayout, bool)> = Vec::new();
     for (layout, members) in own {
         if probe.raw(layout).is_ok() {
-            groups.push((layout, members));
+            merge(&mut groups, layout, members);
             continue;
         }
         let mut alone = Vec::new();
@@ -159,7 +159,7 @@ pub fn shortlist_gallery_with(
             }
         }
         if !alone.is_empty() {
-            groups.push((layout, alone));
+            merge(&mut groups, layout, alone);
         }
     }
     let mut first_error = None;
@@ -219,13 +219,21 @@ type Groups<'a> = Vec<(&'a FeatureLayout, Vec<(usize, &'a CompactModel)>)>;
 
 /// Adds `compact` (scoring for entry `index`) to the group of its layout.
 fn join<'a>(groups: &mut Groups<'a>, compact: &'a CompactModel, index: usize) {
-    let layout = &**compact.layout();
+    merge(groups, compact.layout(), vec![(index, compact)]);
+}
+
+/// Adds `members` to the group of `layout` (a new one if there is none).
+fn merge<'a>(
+    groups: &mut Groups<'a>,
+    layout: &'a FeatureLayout,
+    members: Vec<(usize, &'a CompactModel)>,
+) {
     match groups
         .iter_mut()
         .find(|(l, _)| std::ptr::eq(*l, layout) || **l == *layout)
     {
-        Some((_, members)) => members.push((index, compact)),
-        None => groups.push((layout, vec![(index, compact)])),
+        Some((_, own)) => own.extend(members),
+        None => groups.push((layout, members)),
     }
 }
 
