@@ -61,6 +61,9 @@ async fn one(size: usize) {
     populate(&url, size).await;
     let db_mib = std::fs::metadata(&db).map_or(0.0, |m| m.len() as f64 / 1048576.0);
     support::drop_from_page_cache(&db);
+    let mut mirror = db.as_os_str().to_os_string();
+    mirror.push("-scoring");
+    support::drop_from_page_cache(std::path::Path::new(&mirror));
 
     let mut config = ServiceConfig::new(url);
     config.bootstrap_admin_key = Some(KEY.to_string());
@@ -168,6 +171,13 @@ async fn populate(url: &str, size: usize) {
         tx.commit().await.expect("commit");
     }
     pool.close().await;
+    // Written without the store, so its scoring mirror is rebuilt here, not in the timed open.
+    let store = gaitkeeper::store::Store::connect(url).await.expect("store");
+    let entries = futures_util::TryStreamExt::try_collect::<Vec<_>>(store.active_scoring())
+        .await
+        .expect("scoring mirror");
+    assert_eq!(entries.len(), size);
+    store.close().await;
 }
 
 /// Writes `count` signed bundles (one JSON line each) of gallery members to `out`.

@@ -35,7 +35,7 @@ rm -f "$WORK"/answer-*
 
 PID=
 start() {
-    GAITKEEPER_ADMIN_KEY=$ADMIN GAITKEEPER_BUNDLE_KEY=$BUNDLE_KEY GAITKEEPER_LOG=warn \
+    GAITKEEPER_ADMIN_KEY=$ADMIN GAITKEEPER_BUNDLE_KEY=$BUNDLE_KEY GAITKEEPER_LOG=${GK_LOG:-warn} \
         "$BIN" serve --bind 127.0.0.1:$PORT --data "$DATA" --rate-per-s 0 >"$WORK/server-$N.log" 2>&1 &
     PID=$!
     local began; began=$(date +%s.%N)

@@ -13,6 +13,21 @@ const LOAD_BATCH: usize = 2048;
 /// A compact form to store for an existing model version: subject, version, bytes.
 type Backfill = (String, i64, Vec<u8>);
 
+/// Registry entries decoded from one batch of rows, and the compact forms to store.
+type Decoded = (Vec<RegisteredModel>, Vec<Backfill>);
+
+/// Adds a decoded batch to the registry entries and the compact forms to store.
+fn absorb(
+    done: Result<Decoded, tokio::task::JoinError>,
+    models: &mut Vec<RegisteredModel>,
+    backfill: &mut Vec<Backfill>,
+) -> Result<(), ServiceError> {
+    let (entries, more) = done.map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
+    models.extend(entries);
+    backfill.extend(more);
+    Ok(())
+}
+
 /// Registry entries from stored rows, and the compact forms to store for rows that had none.
 fn registry_entries(
     rows: Vec<ScoringRow>,
@@ -69,28 +84,38 @@ impl Service {
         // Changes announced while loading are applied after it, not under it.
         let _writes = self.registry_writes.lock().await;
         let started = std::time::Instant::now();
-        let mut rows = std::pin::pin!(self.store.active_scoring().chunks(LOAD_BATCH));
         let mut models = Vec::new();
-        while let Some(batch) = rows.next().await {
-            let batch = batch.into_iter().collect::<Result<Vec<_>, _>>()?;
-            let layouts = Arc::clone(self.registry.layouts());
-            let (entries, backfill) =
-                tokio::task::spawn_blocking(move || registry_entries(batch, &layouts))
-                    .await
-                    .map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
-            for (subject_id, version, compact) in backfill {
-                self.store
-                    .set_compact(&subject_id, version, &compact)
-                    .await?;
+        let mut backfill = Vec::new();
+        {
+            let mut rows = std::pin::pin!(self.store.active_scoring().chunks(LOAD_BATCH));
+            // One batch is decoded on a blocking thread while the next is read.
+            let mut decoding: Option<tokio::task::JoinHandle<Decoded>> = None;
+            while let Some(batch) = rows.next().await {
+                let batch = batch.into_iter().collect::<Result<Vec<_>, _>>()?;
+                let layouts = Arc::clone(self.registry.layouts());
+                let next = tokio::task::spawn_blocking(move || registry_entries(batch, &layouts));
+                if let Some(done) = decoding.replace(next) {
+                    absorb(done.await, &mut models, &mut backfill)?;
+                }
             }
-            models.extend(entries.into_iter().map(Arc::new));
+            if let Some(done) = decoding {
+                absorb(done.await, &mut models, &mut backfill)?;
+            }
         }
+        // After the scan, which holds the store's connection (SQLite has one).
+        for (subject_id, version, compact) in backfill {
+            self.store
+                .set_compact(&subject_id, version, &compact)
+                .await?;
+        }
+        let read_s = started.elapsed().as_secs_f64();
+        self.registry.replace(models.into_iter().map(Arc::new).collect());
         tracing::info!(
-            models = models.len(),
+            models = self.registry.len(),
+            read_and_decode_seconds = read_s,
             seconds = started.elapsed().as_secs_f64(),
             "registry loaded"
         );
-        self.registry.replace(models);
         Ok(())
     }
 

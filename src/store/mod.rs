@@ -13,6 +13,7 @@ mod jobs;
 mod keys;
 mod models;
 mod samples;
+mod scoring_mirror;
 mod subjects;
 
 pub use audit::AuditRow;
@@ -138,7 +139,8 @@ pub struct Store {
 impl Store {
     /// Connects to `url` (`sqlite://path?mode=rwc`, `sqlite::memory:`, `postgres://...`). A
     /// SQLite file is made readable by its owner only (0600, and so are its WAL and shared
-    /// memory files), and every SQLite connection overwrites deleted content (`secure_delete`).
+    /// memory files), every SQLite connection overwrites deleted content (`secure_delete`), and
+    /// a SQLite file gets its scoring mirror `<file>-scoring` beside it (attached as `scoring`).
     pub async fn connect(url: &str) -> Result<Store, StoreError> {
         Store::connect_with(url, 8).await
     }
@@ -160,7 +162,8 @@ impl Store {
             )));
         };
         let file = sqlite_file(url);
-        if let Some(path) = &file {
+        let mirror = file.as_deref().map(scoring_mirror::path_for);
+        for path in file.iter().chain(&mirror) {
             files::make_private(path).map_err(|e| {
                 StoreError::Database(sqlx::Error::Configuration(
                     format!("cannot prepare {}: {e}", path.display()).into(),
@@ -174,8 +177,14 @@ impl Store {
         if sqlite {
             // Every connection the pool ever opens gets the same settings (a recycled
             // connection would otherwise lose them).
-            options = options.after_connect(|conn, _| {
+            let attached = mirror.clone();
+            options = options.after_connect(move |conn, _| {
+                let mirror = attached.clone();
                 Box::pin(async move {
+                    // The scoring mirror first, so the settings below apply to both files.
+                    if let Some(mirror) = &mirror {
+                        scoring_mirror::attach(&mut *conn, mirror).await?;
+                    }
                     // WAL: other processes (the `keys` CLI) can read and write while the server
                     // runs.
                     sqlx::query("PRAGMA journal_mode = WAL")
@@ -199,7 +208,7 @@ impl Store {
             });
         }
         let pool = options.connect(url).await?;
-        if let Some(path) = &file {
+        for path in file.iter().chain(&mirror) {
             files::make_companions_private(path);
         }
         Ok(Store {
@@ -221,7 +230,6 @@ impl Store {
         Ok(())
     }
 
-    /// Applies every migration not yet applied.
     /// Applies every migration not yet applied. Several processes may do it at once: on
     /// PostgreSQL the migrator takes an advisory lock; on SQLite (which has none) a lock file
     /// beside the database serialises them.
@@ -235,6 +243,11 @@ impl Store {
             None => None,
         };
         migrator().run(&self.pool).await?;
+        if self.file.is_some() {
+            // The connection that ran the migrations had no `active_models` to watch yet.
+            let mut conn = self.pool.acquire().await?;
+            scoring_mirror::prepare(&mut conn).await?;
+        }
         Ok(())
     }
 
@@ -247,6 +260,11 @@ impl Store {
     /// Closes every connection.
     pub async fn close(&self) {
         self.pool.close().await;
+    }
+
+    /// The SQLite file of the scoring mirror (see the README), when there is one.
+    pub fn scoring_mirror_file(&self) -> Option<std::path::PathBuf> {
+        self.file.as_deref().map(scoring_mirror::path_for)
     }
 
     /// The engine behind this store.

@@ -55,6 +55,26 @@ fn from_row(row: &AnyRow) -> Result<ModelRow, sqlx::Error> {
     })
 }
 
+/// Which table holds the scoring entries to read at start-up.
+enum ScoringSource {
+    /// `scoring.mirror_entries` (a SQLite file).
+    Mirror,
+    /// `active_models` (PostgreSQL, SQLite in memory).
+    Table,
+}
+
+/// The scoring entries from the mirror, with the model JSON of an entry without a compact form.
+const MIRROR_SCORING: &str = "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
+     CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM main.models m \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
+     FROM scoring.mirror_entries a";
+
+/// The scoring entries from `active_models`, likewise.
+const TABLE_SCORING: &str = "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
+     CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM models m \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
+     FROM active_models a";
+
 const COLUMNS: &str =
     "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json";
 
@@ -204,29 +224,53 @@ impl Store {
     }
 
     /// The active model of every subject that has one, streamed (the registry at start-up): the
-    /// compact form, or the JSON where there is none. Reads `active_models` in storage order
-    /// (not sorted), and a model row only for an entry without a compact form.
+    /// compact form, or the JSON where there is none. Reads the scoring entries in storage order
+    /// (not sorted), and a model row only for an entry without a compact form. On a SQLite file
+    /// the entries come from the scoring mirror, checked (and rebuilt when it is not in step)
+    /// and read ahead in one sequential pass first; elsewhere from `active_models`.
     pub fn active_scoring(
         &self,
     ) -> impl futures_util::Stream<Item = Result<ScoringRow, StoreError>> + '_ {
-        use futures_util::StreamExt;
-        sqlx::query(
-            "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
-             CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM models m \
-             WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
-             FROM active_models a",
-        )
-        .fetch(self.pool())
-        .map(|row| {
-            let row = row?;
-            Ok(ScoringRow {
-                subject_id: row.try_get("subject_id")?,
-                version: row.try_get("version")?,
-                pipeline: row.try_get("pipeline")?,
-                compact: row.try_get("compact")?,
-                model_json: row.try_get("model_json")?,
+        use futures_util::{StreamExt, TryStreamExt};
+        futures_util::stream::once(self.scoring_source())
+            .map_ok(move |table| {
+                let sql = match table {
+                    ScoringSource::Mirror => MIRROR_SCORING,
+                    ScoringSource::Table => TABLE_SCORING,
+                };
+                sqlx::query(sql).fetch(self.pool()).map(|row| {
+                    let row = row?;
+                    Ok(ScoringRow {
+                        subject_id: row.try_get("subject_id")?,
+                        version: row.try_get("version")?,
+                        pipeline: row.try_get("pipeline")?,
+                        compact: row.try_get("compact")?,
+                        model_json: row.try_get("model_json")?,
+                    })
+                })
             })
-        })
+            .try_flatten()
+    }
+
+    /// Where [`Store::active_scoring`] reads from; brings the mirror in step first.
+    async fn scoring_source(&self) -> Result<ScoringSource, StoreError> {
+        let Some(mirror) = self.scoring_mirror_file() else {
+            return Ok(ScoringSource::Table);
+        };
+        if super::scoring_mirror::ensure_in_step(self.pool()).await? {
+            tracing::warn!("the scoring mirror was not in step with the database: rebuilt");
+        }
+        let started = std::time::Instant::now();
+        match super::scoring_mirror::read_ahead(&mirror).await {
+            Ok(bytes) => tracing::info!(
+                bytes,
+                seconds = started.elapsed().as_secs_f64(),
+                "scoring mirror read ahead"
+            ),
+            // Only a speed-up: the scan reads what it needs anyway.
+            Err(error) => tracing::warn!(%error, "cannot read the scoring mirror ahead"),
+        }
+        Ok(ScoringSource::Mirror)
     }
 
     /// Stores the compact form of an existing version (for versions written before it existed).
