@@ -10,7 +10,8 @@
 # server is given. The server runs release, on 127.0.0.1, with a fresh data folder under
 # GK_WORK (default a new /tmp folder), which is left in place. "Cold" means every page of the
 # store's files was dropped from the page cache (`dd iflag=nocache`, posix_fadvise DONTNEED):
-# dropping all caches needs a privilege these machines do not give.
+# dropping all caches needs a privilege these machines do not give. GK_LOG=info keeps the
+# server's start-up log lines (scoring mirror read ahead, registry loaded) in server-N.log.
 set -euo pipefail
 N=${1:-10000}
 PER=${2:-5000}
@@ -26,7 +27,7 @@ BUNDLE_KEY="bench:$(random_hex)"
 DATA=$WORK/data-$N
 BUNDLES=$WORK/bundles-$N.ndjson
 mkdir -p "$WORK"
-rm -rf "$DATA"
+rm -rf "$DATA" "$WORK/server-$N.log"
 
 echo "writing $N bundles to $BUNDLES"
 GK_BUNDLES=$N GK_BUNDLES_OUT=$BUNDLES GK_BUNDLE_KEY=$BUNDLE_KEY "$BENCH"
@@ -36,7 +37,7 @@ rm -f "$WORK"/answer-*
 PID=
 start() {
     GAITKEEPER_ADMIN_KEY=$ADMIN GAITKEEPER_BUNDLE_KEY=$BUNDLE_KEY GAITKEEPER_LOG=${GK_LOG:-warn} \
-        "$BIN" serve --bind 127.0.0.1:$PORT --data "$DATA" --rate-per-s 0 >"$WORK/server-$N.log" 2>&1 &
+        "$BIN" serve --bind 127.0.0.1:$PORT --data "$DATA" --rate-per-s 0 >>"$WORK/server-$N.log" 2>&1 &
     PID=$!
     local began; began=$(date +%s.%N)
     until curl -sf "$URL/health/ready" >/dev/null 2>&1; do

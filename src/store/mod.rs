@@ -93,6 +93,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         "active models",
         include_str!("../../migrations/0006_active_models.sql"),
     ),
+    (
+        7,
+        "retention index",
+        include_str!("../../migrations/0007_retention_index.sql"),
+    ),
 ];
 
 /// The PostgreSQL channel on which committed changes of a subject's registry entry are announced

@@ -310,9 +310,16 @@ impl Store {
     /// `(subject id, active version)` of every subject with a model, in id order: what a
     /// replica compares with its registry to catch up on changes it may have missed.
     pub async fn active_versions(&self) -> Result<Vec<(String, i64)>, StoreError> {
-        let rows = sqlx::query("SELECT subject_id, version FROM active_models ORDER BY subject_id")
-            .fetch_all(self.pool())
-            .await?;
+        // On a SQLite file the mirror, when it is in step: the same pairs from a small file (a
+        // scan of `active_models` reads a page per subject there).
+        let mirrored = self.scoring_mirror_file().is_some()
+            && super::scoring_mirror::in_step(&mut *self.pool().acquire().await?).await?;
+        let sql = if mirrored {
+            "SELECT subject_id, version FROM scoring.mirror_entries ORDER BY subject_id"
+        } else {
+            "SELECT subject_id, version FROM active_models ORDER BY subject_id"
+        };
+        let rows = sqlx::query(sql).fetch_all(self.pool()).await?;
         rows.iter()
             .map(|row| Ok((row.try_get("subject_id")?, row.try_get("version")?)))
             .collect::<Result<_, sqlx::Error>>()

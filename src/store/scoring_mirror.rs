@@ -98,7 +98,7 @@ pub(super) async fn prepare(conn: &mut sqlx::AnyConnection) -> Result<(), sqlx::
 }
 
 /// Whether the mirror holds every change of `active_models`: same lineage, same count.
-async fn in_step(conn: &mut sqlx::AnyConnection) -> Result<bool, sqlx::Error> {
+pub(super) async fn in_step(conn: &mut sqlx::AnyConnection) -> Result<bool, sqlx::Error> {
     let same: Option<i64> = sqlx::query_scalar(
         "SELECT 1 FROM main.active_models_generation d JOIN scoring.mirror_generation m \
          ON m.generation = d.generation AND m.lineage = d.lineage",
