@@ -38,7 +38,10 @@ fn imported(id: &str, compact: &[u8]) -> ImportedSubject {
 /// A migrated store in a new folder with `alice` (compact [1]) and `bob` (compact [2]).
 async fn store_with_two() -> (Store, PathBuf) {
     let url = backends::sqlite_url("scoring-mirror");
-    let file = PathBuf::from(url.trim_start_matches("sqlite://").trim_end_matches("?mode=rwc"));
+    let file = PathBuf::from(
+        url.trim_start_matches("sqlite://")
+            .trim_end_matches("?mode=rwc"),
+    );
     let store = Store::connect(&url).await.expect("connect");
     store.migrate().await.expect("migrate");
     store
@@ -89,7 +92,10 @@ async fn the_mirror_follows_every_change_in_the_same_transaction() {
     assert_eq!(mirror, PathBuf::from(format!("{}-scoring", file.display())));
     assert_eq!(
         mirror_entries(&mirror).await,
-        vec![("alice".into(), Some(vec![1])), ("bob".into(), Some(vec![2]))],
+        vec![
+            ("alice".into(), Some(vec![1])),
+            ("bob".into(), Some(vec![2]))
+        ],
         "an import writes the entries to the mirror"
     );
     let mut row = imported("alice", &[7]).models.remove(0);
@@ -98,7 +104,10 @@ async fn the_mirror_follows_every_change_in_the_same_transaction() {
     store.set_compact("bob", 1, &[5]).await.unwrap();
     assert_eq!(
         mirror_entries(&mirror).await,
-        vec![("alice".into(), Some(vec![7])), ("bob".into(), Some(vec![5]))],
+        vec![
+            ("alice".into(), Some(vec![7])),
+            ("bob".into(), Some(vec![5]))
+        ],
         "a new active version and a stored compact form reach the mirror"
     );
     store.erase_subject("bob").await.unwrap();
@@ -137,7 +146,10 @@ async fn a_change_the_mirror_missed_is_detected_and_rebuilt() {
         vec![entry("alice", 1, &[9]), entry("bob", 1, &[2])],
         "the start-up reads the database's state"
     );
-    assert_eq!(mirror_entries(&mirror).await[0], ("alice".into(), Some(vec![9])));
+    assert_eq!(
+        mirror_entries(&mirror).await[0],
+        ("alice".into(), Some(vec![9]))
+    );
     store.close().await;
 }
 

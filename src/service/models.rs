@@ -22,7 +22,8 @@ fn absorb(
     models: &mut Vec<RegisteredModel>,
     backfill: &mut Vec<Backfill>,
 ) -> Result<(), ServiceError> {
-    let (entries, more) = done.map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
+    let (entries, more) =
+        done.map_err(|e| ServiceError::Internal(format!("registry load: {e}")))?;
     models.extend(entries);
     backfill.extend(more);
     Ok(())
@@ -109,7 +110,8 @@ impl Service {
                 .await?;
         }
         let read_s = started.elapsed().as_secs_f64();
-        self.registry.replace(models.into_iter().map(Arc::new).collect());
+        self.registry
+            .replace(models.into_iter().map(Arc::new).collect());
         tracing::info!(
             models = self.registry.len(),
             read_and_decode_seconds = read_s,
