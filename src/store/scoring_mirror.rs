@@ -38,11 +38,18 @@ pub(super) async fn attach(
         .bind(path)
         .execute(&mut *conn)
         .await?;
+    // Takes effect only while the file is empty: 64 KiB pages hold about 16 compact forms of
+    // 4 kB each, and a compact form of up to 64 KB needs no overflow page.
+    sqlx::query("PRAGMA scoring.page_size = 65536")
+        .execute(&mut *conn)
+        .await?;
+    // As for the database: a process opening the files at the same moment may hold the lock
+    // this needs; a later connection sets it then.
+    sqlx::query("PRAGMA scoring.journal_mode = WAL")
+        .execute(&mut *conn)
+        .await
+        .ok();
     for statement in [
-        // Takes effect only while the file is empty: 64 KiB pages hold about 30 compact forms
-        // each, and a compact form of up to 64 KB needs no overflow page.
-        "PRAGMA scoring.page_size = 65536",
-        "PRAGMA scoring.journal_mode = WAL",
         "PRAGMA scoring.synchronous = FULL",
         "PRAGMA scoring.secure_delete = ON",
         "CREATE TABLE IF NOT EXISTS scoring.mirror_entries (\
@@ -115,7 +122,9 @@ pub(super) async fn ensure_in_step(pool: &sqlx::AnyPool) -> Result<bool, sqlx::E
     if in_step(&mut conn).await? {
         return Ok(false);
     }
-    let mut tx = sqlx::Connection::begin(&mut *conn).await?;
+    // IMMEDIATE: the write lock first (waiting for another process's rebuild), so the
+    // transaction never has to upgrade a read snapshot that a commit made stale.
+    let mut tx = sqlx::Connection::begin_with(&mut *conn, "BEGIN IMMEDIATE").await?;
     // Checked again inside the transaction: another process may have rebuilt it meanwhile.
     if in_step(&mut tx).await? {
         tx.rollback().await?;
