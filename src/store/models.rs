@@ -257,8 +257,14 @@ impl Store {
         let Some(mirror) = self.scoring_mirror_file() else {
             return Ok(ScoringSource::Table);
         };
-        if super::scoring_mirror::ensure_in_step(self.pool()).await? {
-            tracing::warn!("the scoring mirror was not in step with the database: rebuilt");
+        match super::scoring_mirror::ensure_in_step(self.pool()).await? {
+            None => {}
+            // A new store (or one without a model): nothing to say.
+            Some(0) => tracing::info!("scoring mirror started"),
+            Some(entries) => tracing::warn!(
+                entries,
+                "the scoring mirror was not in step with the database: rebuilt"
+            ),
         }
         let started = std::time::Instant::now();
         match super::scoring_mirror::read_ahead(&mirror).await {

@@ -115,12 +115,12 @@ pub(super) async fn in_step(conn: &mut sqlx::AnyConnection) -> Result<bool, sqlx
     Ok(same.is_some())
 }
 
-/// Makes sure the mirror matches `active_models`, rebuilding it when it does not; whether it
-/// was rebuilt.
-pub(super) async fn ensure_in_step(pool: &sqlx::AnyPool) -> Result<bool, sqlx::Error> {
+/// Makes sure the mirror matches `active_models`, rebuilding it when it does not; how many
+/// entries a rebuild copied (`None` when the mirror was in step).
+pub(super) async fn ensure_in_step(pool: &sqlx::AnyPool) -> Result<Option<u64>, sqlx::Error> {
     let mut conn = pool.acquire().await?;
     if in_step(&mut conn).await? {
-        return Ok(false);
+        return Ok(None);
     }
     // IMMEDIATE: the write lock first (waiting for another process's rebuild), so the
     // transaction never has to upgrade a read snapshot that a commit made stale.
@@ -128,19 +128,26 @@ pub(super) async fn ensure_in_step(pool: &sqlx::AnyPool) -> Result<bool, sqlx::E
     // Checked again inside the transaction: another process may have rebuilt it meanwhile.
     if in_step(&mut tx).await? {
         tx.rollback().await?;
-        return Ok(false);
+        return Ok(None);
     }
-    for statement in [
-        "DELETE FROM scoring.mirror_entries",
+    sqlx::query("DELETE FROM scoring.mirror_entries")
+        .execute(&mut *tx)
+        .await?;
+    let copied = sqlx::query(
         "INSERT INTO scoring.mirror_entries (subject_id, version, pipeline, compact) \
          SELECT subject_id, version, pipeline, compact FROM main.active_models ORDER BY subject_id",
+    )
+    .execute(&mut *tx)
+    .await?
+    .rows_affected();
+    sqlx::query(
         "INSERT OR REPLACE INTO scoring.mirror_generation (id, generation, lineage) \
          SELECT 1, generation, lineage FROM main.active_models_generation",
-    ] {
-        sqlx::query(statement).execute(&mut *tx).await?;
-    }
+    )
+    .execute(&mut *tx)
+    .await?;
     tx.commit().await?;
-    Ok(true)
+    Ok(Some(copied))
 }
 
 /// Reads the mirror file (and its WAL) through once in large sequential reads, so that the
