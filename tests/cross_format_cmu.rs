@@ -70,6 +70,22 @@ fn decisions(gallery: &[SubjectModel], walks: &[(Skeleton, Motion)]) -> Vec<Opti
 }
 
 const UNSEEN: [&str; 4] = ["04", "05", "06", "07"];
+
+/// The enrolled people and their training walks.
+const ENROLLED: [(&str, [&str; 3]); 4] = [
+    ("07", ["01", "02", "03"]),
+    ("16", ["15", "16", "21"]),
+    ("35", ["01", "02", "05"]),
+    ("39", ["01", "02", "03"]),
+];
+
+/// Models of `people` trained from their AMC walks with the default settings.
+fn enrolled_from_amc(people: &[(&str, [&str; 3])]) -> Vec<SubjectModel> {
+    people
+        .iter()
+        .map(|(s, t)| train_with(s, &amc(s, t), &TrainConfig::default()))
+        .collect()
+}
 const NEVER_ENROLLED: [(&str, &str); 4] = [("02", "01"), ("02", "02"), ("05", "01"), ("06", "01")];
 
 /// Reads walks of one person in one format.
@@ -86,14 +102,7 @@ fn never_enrolled(format: Reader) -> Vec<(Skeleton, Motion)> {
 fn enrolled_in_one_format_identified_in_the_other() {
     // The other people of the gallery are enrolled from AMC with the defaults, as their walks have
     // no BVH here.
-    let others: Vec<SubjectModel> = [
-        ("16", ["15", "16", "21"]),
-        ("35", ["01", "02", "05"]),
-        ("39", ["01", "02", "03"]),
-    ]
-    .iter()
-    .map(|(s, t)| train_with(s, &amc(s, t), &TrainConfig::default()))
-    .collect();
+    let others = enrolled_from_amc(&ENROLLED[1..]);
     let seven = Some("07".to_string());
     // Each format with the settings `gaitkeeper train` picks for it: the default for AMC (joint
     // angles, with a cross-rig model beside), segment directions for BVH only.
@@ -228,15 +237,7 @@ fn compact_galleries_screen_walks_of_other_rigs_with_the_cross_rig_forms() {
     // A gallery of AMC-enrolled people as the service holds it (compact forms): a BVH probe is
     // screened with the cross-rig forms, and the shortlist rescored exactly decides as exact
     // scoring of every model does.
-    let models: Vec<SubjectModel> = [
-        ("07", ["01", "02", "03"]),
-        ("16", ["15", "16", "21"]),
-        ("35", ["01", "02", "05"]),
-        ("39", ["01", "02", "03"]),
-    ]
-    .iter()
-    .map(|(s, t)| train_with(s, &amc(s, t), &TrainConfig::default()))
-    .collect();
+    let models = enrolled_from_amc(&ENROLLED);
     let layouts = Layouts::default();
     let compact: Vec<CompactModel> = models
         .iter()

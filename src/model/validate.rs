@@ -7,7 +7,7 @@
 use super::config::TrainConfig;
 use super::error::ModelError;
 use super::subject_model::{MODEL_FORMAT_VERSION, SubjectModel};
-use crate::features::Scaling;
+use crate::features::{FeatureKind, Scaling};
 use crate::hmm::{Covariance, CovarianceKind};
 use std::collections::HashSet;
 use std::fmt::Display;
@@ -151,59 +151,54 @@ impl SubjectModel {
             self.check_rig(rig)?;
         }
         if let Some(generator) = &self.generator {
-            self.check_generator(generator)?;
+            self.check_beside(
+                "generator",
+                generator,
+                FeatureKind::Segments,
+                FeatureKind::JointAngles,
+            )?;
         }
         if let Some(cross_rig) = &self.cross_rig {
-            self.check_cross_rig(cross_rig)?;
+            self.check_beside(
+                "cross_rig",
+                cross_rig,
+                FeatureKind::JointAngles,
+                FeatureKind::Segments,
+            )?;
         }
         Ok(())
     }
 
-    /// A kept cross-rig model belongs to a joint-angle model, is a sound model of segment
-    /// directions of the same subject, and keeps no model beside it of its own.
-    fn check_cross_rig(&self, cross_rig: &SubjectModel) -> Result<(), ModelError> {
-        use crate::features::FeatureKind;
-        if self.layout.kind != FeatureKind::JointAngles {
-            return Err(bad("cross_rig", "only joint-angle models keep one"));
+    /// A model kept beside this one in `field` (the cross-rig or the generation model) belongs to
+    /// a model of layout kind `owner`, is a sound model of kind `kind` of the same subject, and
+    /// keeps no model beside it of its own.
+    fn check_beside(
+        &self,
+        field: &str,
+        beside: &SubjectModel,
+        owner: FeatureKind,
+        kind: FeatureKind,
+    ) -> Result<(), ModelError> {
+        if self.layout.kind != owner {
+            return Err(bad(
+                field,
+                format!("only models of {} keep one", owner.name()),
+            ));
         }
-        if cross_rig.layout.kind != FeatureKind::Segments
-            || cross_rig.generator.is_some()
-            || cross_rig.cross_rig.is_some()
-            || cross_rig.subject != self.subject
+        if beside.layout.kind != kind
+            || beside.generator.is_some()
+            || beside.cross_rig.is_some()
+            || beside.subject != self.subject
         {
             return Err(bad(
-                "cross_rig",
-                "must be a model of segment directions of the same subject with no model beside it",
+                field,
+                format!(
+                    "must be a model of {} of the same subject with no model beside it",
+                    kind.name()
+                ),
             ));
         }
-        cross_rig
-            .validate()
-            .map_err(|e| bad("cross_rig", e.to_string()))
-    }
-
-    /// A kept generation model belongs to a model of segment directions, is a sound joint-angle
-    /// model of the same subject, and keeps no generator of its own.
-    fn check_generator(&self, generator: &SubjectModel) -> Result<(), ModelError> {
-        use crate::features::FeatureKind;
-        if self.layout.kind != FeatureKind::Segments {
-            return Err(bad(
-                "generator",
-                "only models of segment directions keep one",
-            ));
-        }
-        if generator.layout.kind != FeatureKind::JointAngles
-            || generator.generator.is_some()
-            || generator.cross_rig.is_some()
-            || generator.subject != self.subject
-        {
-            return Err(bad(
-                "generator",
-                "must be a joint-angle model of the same subject with no model beside it",
-            ));
-        }
-        generator
-            .validate()
-            .map_err(|e| bad("generator", e.to_string()))
+        beside.validate().map_err(|e| bad(field, e.to_string()))
     }
 
     /// A kept rig is a tree in file order (parents first), finite, bounded, and (for a
@@ -240,7 +235,7 @@ impl SubjectModel {
             }
         }
         let kind = self.layout.kind;
-        if kind == crate::features::FeatureKind::JointAngles
+        if kind == FeatureKind::JointAngles
             && crate::features::FeatureLayout::joint_angles(rig) != self.layout
         {
             return Err(bad("rig", "its joint angles are not the model's channels"));
