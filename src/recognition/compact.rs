@@ -321,9 +321,7 @@ impl CompactModel {
 
     /// Reads [`CompactModel::to_bytes`] output, sharing its layout through `layouts`.
     pub fn from_bytes(bytes: &[u8], layouts: &Layouts) -> Result<CompactModel, CompactError> {
-        let (mut own, beside) = CompactModel::parse_own(bytes, layouts)?;
-        own.cross_rig = CompactModel::parse_cross_rig(beside, layouts)?;
-        Ok(own)
+        CompactModel::with_parsed_cross_rig(CompactModel::parse_own(bytes, layouts), layouts)
     }
 
     /// Reads many models' bytes as [`CompactModel::from_bytes`] does, every model's own form
@@ -338,29 +336,27 @@ impl CompactModel {
             .map(|bytes| CompactModel::parse_own(bytes, layouts))
             .collect();
         own.into_iter()
-            .map(|parsed| {
-                let (mut own, beside) = parsed?;
-                own.cross_rig = CompactModel::parse_cross_rig(beside, layouts)?;
-                Ok(own)
-            })
+            .map(|parsed| CompactModel::with_parsed_cross_rig(parsed, layouts))
             .collect()
     }
 
-    /// The cross-rig form in `bytes` (none when empty), which must keep none of its own.
-    fn parse_cross_rig(
-        bytes: &[u8],
+    /// A model's own form with its cross-rig form read from the bytes [`CompactModel::parse_own`]
+    /// left over (none when empty); a cross-rig form must keep none of its own.
+    fn with_parsed_cross_rig(
+        parsed: Result<(CompactModel, &[u8]), CompactError>,
         layouts: &Layouts,
-    ) -> Result<Option<Box<CompactModel>>, CompactError> {
-        if bytes.is_empty() {
-            return Ok(None);
+    ) -> Result<CompactModel, CompactError> {
+        let (mut own, beside) = parsed?;
+        if !beside.is_empty() {
+            let (cross_rig, deeper) = CompactModel::parse_own(beside, layouts)?;
+            if !deeper.is_empty() {
+                return Err(CompactError(
+                    "a cross-rig form keeps no cross-rig form of its own".into(),
+                ));
+            }
+            own.cross_rig = Some(Box::new(cross_rig));
         }
-        let (beside, deeper) = CompactModel::parse_own(bytes, layouts)?;
-        if !deeper.is_empty() {
-            return Err(CompactError(
-                "a cross-rig form keeps no cross-rig form of its own".into(),
-            ));
-        }
-        Ok(Some(Box::new(beside)))
+        Ok(own)
     }
 
     /// The model's own form in `bytes` (without its cross-rig form), and the bytes of its
