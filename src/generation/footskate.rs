@@ -25,6 +25,13 @@ pub const MAX_ADDED_SPEED_M_S: f64 = 0.25;
 const MIN_FADE_S: f64 = 0.05;
 /// Smoothing of the IK angle corrections (frames).
 const CORRECTION_SIGMA: f64 = 2.0;
+/// Passes after the first that only lift feet still below the ground.
+pub const LIFT_PASSES: usize = 8;
+/// Damping of the leg IK in the lift passes, relative to the first pass: near full extension the
+/// hip and knee raise the foot little per degree, and the first pass's damping stops short.
+const LIFT_DAMPING_SCALE: f64 = 0.3;
+/// Depth below the ground that needs no further pass (m).
+const LIFT_TOLERANCE_M: f64 = 0.002;
 /// Largest slope of the smoothstep `3x² − 2x³` on `[0, 1]`.
 const SMOOTHSTEP_SLOPE: f64 = 1.5;
 
@@ -107,7 +114,8 @@ fn targets(
 /// Holds stance feet in place, in place on `frames` (canonical layout, degrees): finds each
 /// foot's stance phases (`phase` is the cumulative gait phase per frame, if known), solves leg IK
 /// towards the held positions, smooths the angle corrections and keeps the legs inside `ranges`.
-/// The root channels are not touched.
+/// The smoothing and the joint ranges can leave a foot short of the ground's surface, so up to
+/// [`LIFT_PASSES`] more passes lift what is still below it. The root channels are not touched.
 pub fn clean_footskate(
     skeleton: &Skeleton,
     layout: &MotionLayout,
@@ -119,40 +127,65 @@ pub fn clean_footskate(
 ) -> Result<(), GenerationError> {
     let legs = Legs::find(skeleton)?;
     let kinematics = Kinematics::new(skeleton, layout);
-    let positions: Vec<Vec<Vector3<f64>>> = frames
-        .iter()
-        .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
-        .collect();
-    let before = frames.to_vec();
-    let mut channels = Vec::new();
-    for leg in legs.both() {
-        let Some(rig) = LegRig::new(layout, leg, ranges) else {
-            continue;
-        };
-        channels.extend(rig.channels);
-        let stances = stance_phases(&positions, leg, ground_m, frame_rate_hz, phase);
-        for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz)
+    for pass in 0..=LIFT_PASSES {
+        let positions: Vec<Vec<Vector3<f64>>> = frames
             .iter()
-            .enumerate()
-        {
-            let Some(offset) = slot else { continue };
-            let wanted_ball = positions[f][leg.ball_joint] + offset;
-            rig.solve(&kinematics, &wanted_ball, &mut frames[f]);
-        }
-    }
-    // Smooth the corrections so no IK step shows up as a jerk spike, then respect the ranges.
-    for &c in &channels {
-        let delta: Vec<f64> = frames
-            .iter()
-            .zip(&before)
-            .map(|(a, b)| a[c] - b[c])
+            .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
             .collect();
-        for ((frame, original), d) in frames
-            .iter_mut()
-            .zip(&before)
-            .zip(gaussian_smooth(&delta, CORRECTION_SIGMA))
+        let depth = |leg: Leg| {
+            positions
+                .iter()
+                .map(|p| ground_m - p[leg.ball_joint].y.min(p[leg.toe_joint].y))
+                .fold(0.0, f64::max)
+        };
+        if pass > 0
+            && legs
+                .both()
+                .into_iter()
+                .all(|leg| depth(leg) <= LIFT_TOLERANCE_M)
         {
-            frame[c] = ranges.clamp(c, original[c] + d);
+            break;
+        }
+        let before = frames.to_vec();
+        let mut channels = Vec::new();
+        for leg in legs.both() {
+            let Some(rig) = LegRig::new(layout, leg, ranges) else {
+                continue;
+            };
+            let rig = if pass == 0 {
+                rig
+            } else {
+                rig.with_damping_scale(LIFT_DAMPING_SCALE)
+            };
+            channels.extend(rig.channels);
+            let stances = if pass == 0 {
+                stance_phases(&positions, leg, ground_m, frame_rate_hz, phase)
+            } else {
+                Vec::new()
+            };
+            for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz)
+                .iter()
+                .enumerate()
+            {
+                let Some(offset) = slot else { continue };
+                let wanted_ball = positions[f][leg.ball_joint] + offset;
+                rig.solve(&kinematics, &wanted_ball, &mut frames[f]);
+            }
+        }
+        // Smooth the corrections so no IK step shows up as a jerk spike, then respect the ranges.
+        for &c in &channels {
+            let delta: Vec<f64> = frames
+                .iter()
+                .zip(&before)
+                .map(|(a, b)| a[c] - b[c])
+                .collect();
+            for ((frame, original), d) in frames
+                .iter_mut()
+                .zip(&before)
+                .zip(gaussian_smooth(&delta, CORRECTION_SIGMA))
+            {
+                frame[c] = ranges.clamp(c, original[c] + d);
+            }
         }
     }
     Ok(())

@@ -2,7 +2,8 @@
 //!
 //! The range of a channel is the subject's training range (0.5th–99.5th percentile) pulled in by a
 //! small margin, because the walks a generated clip is judged against are not the training walks.
-//! Where the subject's training walks stay inside an ASF limit most of the time (beyond it in less
+//! ASF limits count only on bones that turn about one axis ([`single_dof_limits`]). Where the
+//! subject's training walks stay inside such a limit most of the time (beyond it in less
 //! than [`LIMIT_RESPECTED_SHARE`] of their frames), the subject respects the limit and the range
 //! stops at the limit too. A limit that the walks sit beyond most of the time (a CMU calibration
 //! habit) is not clamped, which would flatten the channel; instead the channel is offset towards the
@@ -14,7 +15,7 @@
 
 use super::metrics::asf_limits;
 use super::style::GaitStyle;
-use crate::mocap::{MotionLayout, Skeleton};
+use crate::mocap::{MotionLayout, Segment, Skeleton};
 
 /// Share of the training range kept as a margin on each side.
 const MARGIN_SHARE: f64 = 0.02;
@@ -50,6 +51,29 @@ pub fn soft_clamp(x: f64, lo: f64, hi: f64, knee: f64) -> f64 {
     }
 }
 
+/// The ASF limits of the bones that turn about one axis only (knees, elbows, wrists, …). A limit
+/// on one Euler angle of a ball joint (hip, shoulder) is no limit on where the limb points: the
+/// three angles trade off against each other, so clamping one of them, or shifting it towards its
+/// limit, turns a real pose into one the subject never holds (39's left hand then swung sideways
+/// two to three times as far as in any real walk).
+fn single_dof_limits(skeleton: &Skeleton, layout: &MotionLayout) -> Vec<(usize, f64, f64)> {
+    let hinges: Vec<usize> = skeleton
+        .bones
+        .iter()
+        .enumerate()
+        .filter_map(|(index, bone)| {
+            let mut rotations = bone.dofs.iter().filter(|d| d.is_rotation());
+            match (rotations.next(), rotations.next()) {
+                (Some(&dof), None) => layout.channel(Segment::Bone(index), dof),
+                _ => None,
+            }
+        })
+        .collect();
+    let mut limits = asf_limits(skeleton, layout);
+    limits.retain(|(channel, _, _)| hinges.contains(channel));
+    limits
+}
+
 /// Allowed range of every joint-angle channel of a canonical frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointRanges {
@@ -68,7 +92,7 @@ impl JointRanges {
         indices: &[usize],
         style: &GaitStyle,
     ) -> JointRanges {
-        let limits = asf_limits(skeleton, layout);
+        let limits = single_dof_limits(skeleton, layout);
         let cycle: Vec<Vec<f64>> = (0..CYCLE_SAMPLES)
             .map(|i| style.cycle.eval(i as f64 / CYCLE_SAMPLES as f64))
             .collect();

@@ -25,6 +25,7 @@ pub struct LegRig {
     /// Canonical channels: femur rx, ry, rz, tibia rx.
     pub channels: [usize; 4],
     ranges: [Option<(f64, f64)>; 4],
+    damping_scale: f64,
 }
 
 impl LegRig {
@@ -41,7 +42,14 @@ impl LegRig {
             leg,
             channels,
             ranges: channels.map(|c| ranges.range(c)),
+            damping_scale: 1.0,
         })
+    }
+
+    /// The same rig with its damping scaled by `scale` (smaller moves the angles more freely).
+    pub fn with_damping_scale(mut self, scale: f64) -> LegRig {
+        self.damping_scale = scale;
+        self
     }
 
     /// Moves the leg angles of `frame` (degrees) so the ball of the foot approaches `target`.
@@ -56,7 +64,7 @@ impl LegRig {
             }
             kinematics.pose(work, AngleUnit::Degrees).positions[self.leg.ball_joint]
         };
-        let damping = Vector4::from_fn(|i, _| DAMPING_M_PER_DEG[i].powi(2));
+        let damping = Vector4::from_fn(|i, _| (self.damping_scale * DAMPING_M_PER_DEG[i]).powi(2));
         let penalty = LIMIT_M_PER_DEG.powi(2);
         for _ in 0..ITERATIONS {
             let here = ball(&q, &mut work);

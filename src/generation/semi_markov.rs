@@ -8,13 +8,15 @@
 //!    durations draw each state's duration from its own distribution.) The state
 //!    boundaries become phase anchors and a monotone cubic gives a smooth phase for every frame
 //!    (periodic over the whole clip, so the last frame leads into the first).
-//! 2. The joint angles are the style's mean cycle at that phase, plus a per-cycle deviation (a
-//!    random mixture of the training cycles' deviations) blended smoothly into the next cycle's
-//!    (the last cycle blends into the first), then softly clamped into the subject's range ([`super::joint_range`]).
-//! 3. The root's height and tilt come from the cycle, with the same mixture of the training cycles'
-//!    root deviations (so the body's bob, sway and speed vary with the limbs); its heading-frame
-//!    velocity and turn rate
-//!    (per unit phase) are integrated into a path. The mean turn is removed so the walk runs straight.
+//! 2. The joint angles are the style's mean cycle at that phase, plus the walk's posture (the
+//!    constant part of one training cycle's deviation) and a per-cycle deviation (a random
+//!    unit-length mixture of the shapes of the training cycles' deviations) blended smoothly
+//!    into the next cycle's (the last cycle blends into the first), then softly clamped into the
+//!    subject's range ([`super::joint_range`]).
+//! 3. The root's height and tilt come from the cycle, with the same posture and mixture of the
+//!    training cycles' root deviations (so the body's bob, sway and speed vary with the limbs);
+//!    its heading-frame velocity and turn rate (per unit phase) are integrated into a path. The
+//!    mean turn is removed so the walk runs straight.
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
 
@@ -25,11 +27,11 @@ use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
-use super::style::ROOT_VARIED;
+use super::style::{GaitStyle, ROOT_VARIED};
 use super::style_bounds::MAX_STATE_FRAMES;
 use crate::mocap::{MotionLayout, axis_rotation};
 use nalgebra::Vector3;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -60,6 +62,39 @@ fn split_cycle(frames: usize, shares: &[f64]) -> Vec<usize> {
         previous = boundary;
     }
     out
+}
+
+/// The constant part of one random training cycle's deviation (joint angles, then the varied
+/// root channels) times `variety`, each channel kept inside the second-lowest to second-highest
+/// such constant of all cycles, so one cycle's capture glitch (39 has a thumb that flips by over
+/// 100° in a few cycles) does not become a whole walk's posture.
+fn posture(style: &GaitStyle, d: usize, variety: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let n = style.cycle_deviations.len();
+    let mut posture = vec![0.0; d + ROOT_VARIED];
+    if n == 0 {
+        return posture;
+    }
+    let constants = |k: usize| -> Vec<f64> {
+        let joints = style.cycle_deviations[k].coefficients.iter();
+        let root = style.root_deviations.get(k).into_iter();
+        joints
+            .chain(root.flat_map(|r| r.coefficients.iter()))
+            .map(|terms| terms.first().copied().unwrap_or(0.0))
+            .collect()
+    };
+    let all: Vec<Vec<f64>> = (0..n).map(constants).collect();
+    let source = rng.random_range(0..n);
+    for (c, offset) in posture.iter_mut().enumerate() {
+        let mut values: Vec<f64> = all.iter().filter_map(|v| v.get(c).copied()).collect();
+        let Some(&value) = all[source].get(c) else {
+            continue;
+        };
+        values.sort_by(f64::total_cmp);
+        let trim = usize::from(values.len() >= 4);
+        let (lo, hi) = (values[trim], values[values.len() - 1 - trim]);
+        *offset = variety * value.clamp(lo, hi);
+    }
+    posture
 }
 
 fn root_position(writer: &RootWriter, frame: &[f64]) -> Vector3<f64> {
@@ -119,29 +154,37 @@ pub fn generate(
     }
     let times: Vec<f64> = (0..=total).map(|f| f as f64).collect();
     let phase = monotone_phase(&anchor_t, &anchor_phase, &times);
-    // 2. Per-cycle deviations: random mixtures of the training cycles' deviations.
+    // 2. Per-cycle deviations: a random direction in the span of the training cycles' deviations,
+    // scaled to unit length, so every cycle departs from the mean about as far as a typical
+    // training cycle (a plain Gaussian draw has a long tail of cycles further out than any real
+    // one). The constant part of a deviation is a walk's posture, not a cycle's: the walk takes
+    // it from one training cycle, and each cycle contributes only its shape.
     let n_dev = style.cycle_deviations.len();
     let weights: Vec<Vec<f64>> = (0..n_cycles)
         .map(|_| {
-            (0..n_dev)
-                .map(|_| {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    options.variety * z / (n_dev as f64).sqrt()
-                })
-                .collect()
+            let z: Vec<f64> = (0..n_dev)
+                .map(|_| StandardNormal.sample(&mut rng))
+                .collect();
+            let length = z.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if length > 0.0 {
+                z.iter().map(|v| options.variety * v / length).collect()
+            } else {
+                vec![0.0; n_dev]
+            }
         })
         .collect();
     // Joint angles, then the varied root channels (zero for models without root deviations).
+    let posture = posture(style, d, options.variety, &mut rng);
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
-        let mut out = vec![0.0; d + ROOT_VARIED];
+        let mut out = posture.clone();
         for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
-            for (o, v) in out.iter_mut().zip(series.eval(p)) {
-                *o += w * v;
+            for (c, (o, v)) in out.iter_mut().zip(series.eval(p)).enumerate() {
+                *o += w * (v - series.mean(c));
             }
         }
         for (w, series) in weights[cycle].iter().zip(&style.root_deviations) {
-            for (o, v) in out[d..].iter_mut().zip(series.eval(p)) {
-                *o += w * v;
+            for (c, (o, v)) in out[d..].iter_mut().zip(series.eval(p)).enumerate() {
+                *o += w * (v - series.mean(c));
             }
         }
         out
