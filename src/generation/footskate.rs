@@ -47,13 +47,15 @@ fn fade_frames(offset_m: f64, frame_rate_hz: f64) -> usize {
     (needed.ceil() as usize).max((MIN_FADE_S * frame_rate_hz).ceil() as usize)
 }
 
-/// Per frame of `leg`: the weighted offset that moves its ball where it should be.
+/// Per frame of `leg`: the weighted offset that moves its ball where it should be (`gentle_lift`:
+/// lifts fade in and out no faster than the stances' fades).
 fn targets(
     positions: &[Vec<Vector3<f64>>],
     leg: Leg,
     stances: &[Range<usize>],
     ground_m: f64,
     frame_rate_hz: f64,
+    gentle_lift: bool,
 ) -> Vec<Option<Vector3<f64>>> {
     let n = positions.len();
     let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
@@ -97,15 +99,29 @@ fn targets(
             }
         }
     }
-    // Lift the foot out of the ground in every frame, with a fade that dominates the depth.
-    let lift_fade = fade_frames(0.0, frame_rate_hz);
-    for (f, slot) in target.iter_mut().enumerate() {
-        let lift = (f.saturating_sub(lift_fade)..(f + lift_fade + 1).min(n))
-            .map(|g| depth(g) * fade(f.abs_diff(g), lift_fade))
-            .fold(0.0, f64::max);
-        if lift > 0.0 {
+    // Lift the foot out of the ground in every frame, with a fade that dominates the depth: the
+    // shortest one in the first pass (a swing foot grazing the ground), in the lift passes one
+    // that adds no more speed than a stance's fade.
+    let mut lift = vec![0.0f64; n];
+    for g in 0..n {
+        let d = depth(g);
+        if d <= 0.0 {
+            continue;
+        }
+        let length = fade_frames(if gentle_lift { d } else { 0.0 }, frame_rate_hz);
+        for (f, up) in lift
+            .iter_mut()
+            .enumerate()
+            .take((g + length + 1).min(n))
+            .skip(g.saturating_sub(length))
+        {
+            *up = up.max(d * fade(f.abs_diff(g), length));
+        }
+    }
+    for (slot, &up) in target.iter_mut().zip(&lift) {
+        if up > 0.0 {
             let offset = slot.get_or_insert_with(Vector3::zeros);
-            offset.y = offset.y.max(lift);
+            offset.y = offset.y.max(up);
         }
     }
     target
@@ -163,7 +179,7 @@ pub fn clean_footskate(
             } else {
                 Vec::new()
             };
-            for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz)
+            for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz, pass > 0)
                 .iter()
                 .enumerate()
             {
