@@ -199,6 +199,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn only_hinge_joints_keep_their_asf_limits() {
+        let text = std::fs::read_to_string("data/cmu/subjects/39/39.asf").unwrap();
+        let skeleton = crate::mocap::parse_asf_str(&text).unwrap();
+        let layout = MotionLayout::for_skeleton(&skeleton);
+        let channel = |bone: &str, dof| {
+            layout.channel(Segment::Bone(skeleton.bone_index(bone).unwrap()), dof)
+        };
+        let kept: Vec<usize> = single_dof_limits(&skeleton, &layout)
+            .iter()
+            .map(|l| l.0)
+            .collect();
+        use crate::mocap::Dof;
+        for (bone, dof) in [("ltibia", Dof::Rx), ("rradius", Dof::Rx)] {
+            assert!(kept.contains(&channel(bone, dof).unwrap()), "{bone}");
+        }
+        for (bone, dof) in [("lhumerus", Dof::Rz), ("rfemur", Dof::Rx)] {
+            assert!(!kept.contains(&channel(bone, dof).unwrap()), "{bone}");
+        }
+        assert!(asf_limits(&skeleton, &layout).len() > kept.len());
+    }
+
+    #[test]
     fn soft_clamp_is_the_identity_inside_and_saturates_smoothly() {
         assert_eq!(soft_clamp(5.0, 0.0, 10.0, 2.0), 5.0);
         assert_eq!(soft_clamp(8.0, 0.0, 10.0, 2.0), 8.0);
