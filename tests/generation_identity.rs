@@ -4,7 +4,7 @@
 mod common;
 
 use gaitkeeper::features::extract_features;
-use gaitkeeper::generation::{GenerateOptions, GenerationInput, Method, generate};
+use gaitkeeper::generation::{GenerateOptions, Method, generate};
 use gaitkeeper::mocap::{AngleUnit, Motion, MotionLayout};
 use gaitkeeper::model::{SubjectModel, TrainConfig};
 use gaitkeeper::recognition::dtw_distance;
@@ -43,14 +43,7 @@ fn generated_walks_are_recognised_as_their_subject_by_hmm_and_dtw() {
     for (index, subject) in SUBJECTS.iter().enumerate() {
         let model = &models[index];
         let skeleton = common::skeleton(subject);
-        let style = model.style.clone().expect("style");
-        let input = GenerationInput {
-            hmm: &model.hmm,
-            normalisation: &model.normalisation,
-            layout: &model.layout,
-            style: &style,
-            skeleton: &skeleton,
-        };
+        let input = model.generation_input(&skeleton).unwrap();
         for seed in 0..SEEDS {
             let walk = generate(input, &GenerateOptions::new(4, seed, Method::Default)).unwrap();
             let values: Vec<f64> = walk.flatten().collect();

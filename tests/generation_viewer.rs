@@ -11,7 +11,7 @@ use gaitkeeper::generation::metrics::{
     Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
     position_windows,
 };
-use gaitkeeper::generation::{GenerateOptions, GenerationInput, Method, generate};
+use gaitkeeper::generation::{GenerateOptions, Method, generate};
 use gaitkeeper::mocap::{Kinematics, MotionLayout, Segment};
 use gaitkeeper::model::TrainConfig;
 
@@ -35,14 +35,7 @@ fn judge(subject: &str) -> Judged {
     let training: Vec<&str> = trials.iter().take(3).map(String::as_str).collect();
     let model = common::train(subject, &training, &TrainConfig::default());
     let skeleton = common::skeleton(subject);
-    let style = model.style.clone().expect("style");
-    let input = GenerationInput {
-        hmm: &model.hmm,
-        normalisation: &model.normalisation,
-        layout: &model.layout,
-        style: &style,
-        skeleton: &skeleton,
-    };
+    let input = model.generation_input(&skeleton).unwrap();
     let walk = |seed: u64, cleanup: bool| {
         let options = GenerateOptions {
             footskate_cleanup: cleanup,
