@@ -47,6 +47,11 @@ fn fade_frames(offset_m: f64, frame_rate_hz: f64) -> usize {
     (needed.ceil() as usize).max((MIN_FADE_S * frame_rate_hz).ceil() as usize)
 }
 
+/// How far the lower of the ball and the toe tip of `leg` is below the ground in `pose` (0 above it).
+fn depth_below_ground(pose: &[Vector3<f64>], leg: Leg, ground_m: f64) -> f64 {
+    (ground_m - pose[leg.ball_joint].y.min(pose[leg.toe_joint].y)).max(0.0)
+}
+
 /// Per frame of `leg`: the weighted offset that moves its ball where it should be (`gentle_lift`:
 /// lifts fade in and out no faster than the stances' fades).
 fn targets(
@@ -61,13 +66,7 @@ fn targets(
     let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
     let ball = |f: usize| positions[f][leg.ball_joint];
     // How far the lower of ball and toe tip is below the ground.
-    let depth = |f: usize| {
-        (ground_m
-            - positions[f][leg.ball_joint]
-                .y
-                .min(positions[f][leg.toe_joint].y))
-        .max(0.0)
-    };
+    let depth = |f: usize| depth_below_ground(&positions[f], leg, ground_m);
     for (k, stance) in stances.iter().enumerate() {
         let count = stance.len() as f64;
         let mean = stance.clone().map(ball).sum::<Vector3<f64>>() / count;
@@ -151,7 +150,7 @@ pub fn clean_footskate(
         let depth = |leg: Leg| {
             positions
                 .iter()
-                .map(|p| ground_m - p[leg.ball_joint].y.min(p[leg.toe_joint].y))
+                .map(|p| depth_below_ground(p, leg, ground_m))
                 .fold(0.0, f64::max)
         };
         if pass > 0
