@@ -292,16 +292,7 @@ async fn a_subject_enrolled_from_amc_is_identified_and_verified_from_bvh() {
         assert_eq!(answer["decision"], "unknown", "{ss}_{tt}: {answer}");
     }
     for (ss, tt, accepted) in [("07", "05", true), ("05", "01", false)] {
-        let verified: Value = http
-            .post(server.url("/v1/subjects/a07/verify"))
-            .bearer_auth(ADMIN_KEY)
-            .multipart(bvh_form("bvh", bvh(ss, tt)))
-            .send()
-            .await
-            .expect("verify")
-            .json()
-            .await
-            .expect("json");
+        let verified = verify(&server, &http, "a07", bvh_form("bvh", bvh(ss, tt))).await;
         assert_eq!(verified["accepted"], accepted, "{ss}_{tt}: {verified}");
     }
     server.stop();

@@ -226,19 +226,13 @@ async fn crafted_bundles_are_refused() {
     // The genuine bundle imports with its skeleton: verify needs no asf, generation works.
     let imported = import(&server, &enroll, &good, "").await;
     assert_eq!(imported.status(), 201, "{:?}", imported.text().await);
-    let verified: Value = client()
-        .post(server.url("/v1/subjects/c1/verify"))
-        .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(
-            None,
-            vec![("07_04.amc.gz".into(), amc("07", "04"))],
-        ))
-        .send()
-        .await
-        .expect("verify")
-        .json()
-        .await
-        .expect("json");
+    let verified = verify(
+        &server,
+        &client(),
+        "c1",
+        walk_form(None, vec![("07_04.amc.gz".into(), amc("07", "04"))]),
+    )
+    .await;
     assert_eq!(verified["accepted"], true, "{verified}");
     let generated = client()
         .post(server.url("/v1/subjects/c1/generate"))

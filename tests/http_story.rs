@@ -135,33 +135,24 @@ async fn enroll_identify_restart_export_erase() {
     assert_eq!(lenient["decision"], "match");
 
     // Verify with the stored skeleton (AMC only).
-    let verified: Value = http
-        .post(server.url("/v1/subjects/39/verify"))
-        .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(
-            None,
-            vec![("39_06.amc.gz".into(), amc("39", "06"))],
-        ))
-        .send()
-        .await
-        .expect("verify")
-        .json()
-        .await
-        .expect("json");
+    let verified = verify(
+        &server,
+        &http,
+        "39",
+        walk_form(None, vec![("39_06.amc.gz".into(), amc("39", "06"))]),
+    )
+    .await;
     assert_eq!(verified["accepted"], true, "{verified}");
-    let refused: Value = http
-        .post(server.url("/v1/subjects/39/verify"))
-        .bearer_auth(ADMIN_KEY)
-        .multipart(walk_form(
+    let refused = verify(
+        &server,
+        &http,
+        "39",
+        walk_form(
             Some(asf("07")),
             vec![("07_07.amc.gz".into(), amc("07", "07"))],
-        ))
-        .send()
-        .await
-        .expect("verify")
-        .json()
-        .await
-        .expect("json");
+        ),
+    )
+    .await;
     assert_eq!(refused["accepted"], false, "{refused}");
 
     // Generate: the walk streams in chunks and reads back with the subject's skeleton.

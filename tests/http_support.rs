@@ -259,6 +259,24 @@ pub async fn wait_for_job(
     panic!("training did not finish");
 }
 
+/// Verifies the walk in `form` against `subject`; the 200 answer's JSON.
+pub async fn verify(
+    server: &Server,
+    http: &reqwest::Client,
+    subject: &str,
+    form: Form,
+) -> serde_json::Value {
+    let response = http
+        .post(server.url(&format!("/v1/subjects/{subject}/verify")))
+        .bearer_auth(ADMIN_KEY)
+        .multipart(form)
+        .send()
+        .await
+        .expect("verify");
+    assert_eq!(response.status(), 200);
+    response.json().await.expect("json")
+}
+
 /// Starts training `subject` (202 + Location) and waits for the job to end; its last state.
 pub async fn train(server: &Server, http: &reqwest::Client, subject: &str) -> serde_json::Value {
     let started = http
