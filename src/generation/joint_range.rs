@@ -1,7 +1,9 @@
 //! The range each generated joint angle is kept in, and a smooth saturating clamp into it.
 //!
-//! The range of a channel is the subject's training range (0.5th–99.5th percentile) pulled in by a
-//! small margin, because the walks a generated clip is judged against are not the training walks.
+//! The range of a channel is the subject's training range (0.5th–99.5th percentile). Pulling it in
+//! by a margin, or widening the clamp's knee, compresses the extremes every cycle reaches: a knee
+//! that never quite straightens in stance, feet that skate (07 skated in 0.21 of its contact frames
+//! with a 2% margin and a 4° knee, 0.13 with neither, against 0.20 in its real walks).
 //! ASF limits count only on bones that turn about one axis ([`single_dof_limits`]). Where the
 //! subject's training walks stay inside such a limit most of the time (beyond it in less
 //! than [`LIMIT_RESPECTED_SHARE`] of their frames), the subject respects the limit and the range
@@ -17,8 +19,6 @@ use super::metrics::asf_limits;
 use super::style::GaitStyle;
 use crate::mocap::{MotionLayout, Segment, Skeleton};
 
-/// Share of the training range kept as a margin on each side.
-const MARGIN_SHARE: f64 = 0.02;
 /// Width of the saturating knee as a share of the range (at most [`KNEE_MAX_DEG`]).
 const KNEE_SHARE: f64 = 0.15;
 /// A limit the mean cycle crosses in less than this share of its phases is enforced.
@@ -31,7 +31,7 @@ const TARGET_SHARE: f64 = 0.9;
 /// Phases at which the mean cycle is sampled.
 const CYCLE_SAMPLES: usize = 100;
 /// Largest knee width (degrees).
-const KNEE_MAX_DEG: f64 = 4.0;
+const KNEE_MAX_DEG: f64 = 1.0;
 
 /// `x` brought into `[lo, hi]`: unchanged inside `[lo + knee, hi − knee]`, then a `tanh` knee that
 /// approaches the end (reaching it only in rounding). Value, slope and curvature are continuous.
@@ -118,9 +118,7 @@ impl JointRanges {
             .enumerate()
             .filter(|(_, (_, (lo, hi)))| lo.is_finite() && hi.is_finite())
             .map(|(c, (&channel, &(lo, hi)))| {
-                let (lo, hi) = (lo.min(hi), lo.max(hi));
-                let margin = MARGIN_SHARE * (hi - lo);
-                let (mut lo, mut hi) = (lo + margin, hi - margin);
+                let (mut lo, mut hi) = (lo.min(hi), lo.max(hi));
                 if let Some(&(_, a, b)) = limits.iter().find(|l| l.0 == channel) {
                     let (below, above) = (share(c, false, a), share(c, true, b));
                     if a > lo && a < hi && below < LIMIT_RESPECTED_SHARE {
