@@ -1494,6 +1494,13 @@ components:
             so every JSON client can write it exactly.
           maximum: 9007199254740991
           minimum: 0
+        smooth:
+          type:
+          - boolean
+          - 'null'
+          description: |-
+            Leave out the capture's frame-to-frame jitter of trunk, arms and head, for smooth
+            animation curves (default false: the walk wobbles as the subject's captures do).
       additionalProperties: false
     GenerationMethod:
       type: string

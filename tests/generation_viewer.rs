@@ -2,7 +2,8 @@
 //! generated walks used to snap their feet and surge (16 and 35) and of 07, whose swing was too
 //! fast while single state durations were drawn on their own: toe speeds, root speed and
 //! per-frame steps within 1.2x the real maximum, skating within 1.5x real, no deeper penetration
-//! than real, and a two-sample test that cannot tell them from real walks much better than chance.
+//! than real, and a two-sample test that cannot tell them from real walks much better than chance
+//! (at most 0.65).
 //! The cleanup never moves the root and never makes a foot faster than the uncleaned walk's.
 
 mod common;
@@ -85,33 +86,17 @@ fn judge(subject: &str) -> Judged {
     }
 }
 
-/// `penetration_over_real`: how much deeper than the real walks' deepest the generated feet may go
-/// (1 = the acceptance bound; 16 is measured at 1.04x and its bound is not met yet).
-fn assert_viewer_bounds(subject: &str, two_sample_at_most: f64, penetration_over_real: f64) {
+/// Every acceptance bound of `gen-eval` but the range of motion, which is not met yet.
+fn assert_viewer_bounds(subject: &str) {
     let j = judge(subject);
     let c = &j.comparison;
     let failed: Vec<String> = c
         .checks()
         .iter()
-        .filter(|k| {
-            !k.met
-                && !k.name.starts_with("ROM")
-                && !k.name.starts_with("two-sample")
-                && !k.name.starts_with("penetration")
-        })
+        .filter(|k| !k.met && !k.name.starts_with("ROM"))
         .map(|k| k.name.clone())
         .collect();
-    let penetration = &c.penetration_max_m;
-    assert!(
-        penetration.generated.max <= penetration_over_real * penetration.real.max,
-        "subject {subject}: penetration {penetration:?}"
-    );
     assert!(failed.is_empty(), "subject {subject}: {failed:?}\n{c:#?}");
-    let accuracy = c.two_sample_accuracy.expect("two-sample accuracy");
-    assert!(
-        accuracy <= two_sample_at_most,
-        "subject {subject}: two-sample accuracy {accuracy}"
-    );
     // The cleanup leaves the root alone and adds no speed a viewer would see.
     let layout = MotionLayout::for_skeleton(&j.skeleton);
     let root: Vec<usize> = layout
@@ -149,20 +134,20 @@ fn assert_viewer_bounds(subject: &str, two_sample_at_most: f64, penetration_over
 
 #[test]
 fn subject_35_walks_within_the_viewer_bounds() {
-    assert_viewer_bounds("35", 0.70, 1.0);
+    assert_viewer_bounds("35");
 }
 
 #[test]
 fn subject_07_walks_within_the_viewer_bounds() {
-    assert_viewer_bounds("07", 0.70, 1.0);
+    assert_viewer_bounds("07");
 }
 
 #[test]
 fn subject_16_walks_within_the_viewer_bounds() {
-    assert_viewer_bounds("16", 0.70, 1.1);
+    assert_viewer_bounds("16");
 }
 
 #[test]
 fn subject_39_walks_within_the_viewer_bounds() {
-    assert_viewer_bounds("39", 0.70, 1.0);
+    assert_viewer_bounds("39");
 }

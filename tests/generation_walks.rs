@@ -6,7 +6,9 @@ use gaitkeeper::features::extract_features;
 use gaitkeeper::generation::metrics::{Reference, WalkFrames, contact_metrics, evaluate};
 use gaitkeeper::generation::{GaitStyle, GenerateOptions, GenerationInput, Legs, Method, generate};
 use gaitkeeper::mocap::bvh::{parse_bvh_str, write_bvh};
-use gaitkeeper::mocap::{Kinematics, MotionLayout, Skeleton, parse_amc_str, write_amc};
+use gaitkeeper::mocap::{
+    Dof, Kinematics, MotionLayout, Segment, Skeleton, parse_amc_str, segment_bone, write_amc,
+};
 use gaitkeeper::model::{SubjectModel, TrainConfig, TrainingWalk, train_subject};
 use nalgebra::DMatrix;
 use std::sync::OnceLock;
@@ -200,4 +202,70 @@ fn a_sliding_foot_has_its_known_skate_and_slide() {
     let m = contact_metrics(&still, &legs, ground, fps);
     assert_eq!(m.skate_fraction, 0.0);
     assert_eq!(m.slide_cm_per_m, 0.0);
+}
+
+/// Median absolute frame-to-frame change of `channel` (degrees).
+fn median_step(frames: &[Vec<f64>], channel: usize) -> f64 {
+    let mut steps: Vec<f64> = frames
+        .windows(2)
+        .map(|w| (w[1][channel] - w[0][channel]).abs())
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    steps[steps.len() / 2]
+}
+
+#[test]
+fn hands_wobble_as_captured_and_smooth_leaves_only_that_out() {
+    let t = trained();
+    let walk = |smooth: bool| -> Vec<Vec<f64>> {
+        let options = GenerateOptions {
+            smooth,
+            ..GenerateOptions::new(4, 3, Method::Default)
+        };
+        generate(input(t), &options).unwrap().collect()
+    };
+    let (captured, smooth) = (walk(false), walk(true));
+    let layout = MotionLayout::for_skeleton(&t.skeleton);
+    // Legs and root are the same: the jitter is drawn for them too, at zero, so every other
+    // random step stays where it was, and a wobbling leg would skate its planted foot.
+    let legs = Legs::find(&t.skeleton).unwrap();
+    let leg_bones: Vec<usize> = legs
+        .both()
+        .iter()
+        .flat_map(|l| [l.femur, l.tibia, l.foot, l.toes])
+        .collect();
+    let still: Vec<usize> = layout
+        .segments
+        .iter()
+        .filter(|s| match s.segment {
+            Segment::Root => true,
+            Segment::Bone(b) => leg_bones.contains(&b),
+        })
+        .flat_map(|s| s.offset..s.offset + s.dofs.len())
+        .collect();
+    assert_eq!(captured.len(), smooth.len());
+    for (a, b) in captured.iter().zip(&smooth) {
+        assert!(still.iter().all(|&c| a[c] == b[c]));
+    }
+    // The hands wobble from frame to frame about as much as in the training walks.
+    let real = common::motion("07", "01").1;
+    let real_frames: Vec<Vec<f64>> = real.iter_frames().map(<[f64]>::to_vec).collect();
+    for bone in ["rhand", "lthumb"] {
+        let b = segment_bone(&t.skeleton, bone).unwrap();
+        let ours = layout.channel(Segment::Bone(b), Dof::Rx).unwrap();
+        let theirs = real.layout.channel(Segment::Bone(b), Dof::Rx).unwrap();
+        let (real_step, captured_step, smooth_step) = (
+            median_step(&real_frames, theirs),
+            median_step(&captured, ours),
+            median_step(&smooth, ours),
+        );
+        assert!(
+            (0.5 * real_step..2.0 * real_step).contains(&captured_step),
+            "{bone}: {captured_step}° per frame against {real_step}° real"
+        );
+        assert!(
+            smooth_step < 0.5 * real_step,
+            "{bone} smooth: {smooth_step}° per frame against {real_step}° real"
+        );
+    }
 }

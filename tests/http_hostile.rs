@@ -102,6 +102,16 @@ async fn crafted_bundles_are_refused() {
             }),
         ),
         (
+            "jitter that is no stationary process",
+            Box::new(|p: &mut Value| {
+                set(
+                    p,
+                    "/models/0/model/style/jitter/40",
+                    json!({"sd_deg": 1.0, "lag1": 0.95, "lag2": 0.2}),
+                )
+            }),
+        ),
+        (
             "reference -1e308",
             Box::new(|p: &mut Value| {
                 set(p, "/models/0/model/calibration/reference", json!(-1e308))
@@ -312,6 +322,7 @@ async fn generated_bundles_never_break_scoring_or_generation() {
                 "/hmm/covariances",
                 "/style/paper_root",
                 "/style/ground_m",
+                "/style/jitter",
                 "/training/frames",
                 "/config",
                 "/cross_rig/calibration",

@@ -186,6 +186,23 @@ async fn enroll_identify_restart_export_erase() {
         .await
         .expect("body");
     assert_eq!(again, text, "the same seed gives the same walk");
+    let smooth = http
+        .post(server.url("/v1/subjects/39/generate"))
+        .bearer_auth(ADMIN_KEY)
+        .json(&serde_json::json!({"cycles": 3, "seed": 5, "smooth": true}))
+        .send()
+        .await
+        .expect("generate")
+        .text()
+        .await
+        .expect("body");
+    let smooth = gaitkeeper::mocap::parse_amc_str(&smooth, &skeleton).expect("smooth AMC parses");
+    assert_eq!(smooth.frames(), frames, "smooth changes no timing");
+    assert_ne!(
+        smooth.values(),
+        motion.values(),
+        "smooth leaves the jitter out"
+    );
     let ndjson = http
         .post(server.url("/v1/subjects/39/generate"))
         .bearer_auth(ADMIN_KEY)

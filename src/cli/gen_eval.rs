@@ -46,6 +46,9 @@ pub struct GenEvalArgs {
     /// Switch off our generator's footskate cleanup (ablation).
     #[arg(long)]
     no_cleanup: bool,
+    /// Generate without the capture's frame-to-frame jitter (`generate --smooth`).
+    #[arg(long)]
+    smooth: bool,
     /// Skip the identity measures (HMM and DTW), which take most of the time.
     #[arg(long)]
     skip_identity: bool,
@@ -277,6 +280,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             let options = GenerateOptions {
                 variety: args.variety,
                 footskate_cleanup: !args.no_cleanup,
+                smooth: args.smooth,
                 ..GenerateOptions::new(args.cycles, seed, Method::Default)
             };
             let walk = generate(input, &options)?;

@@ -28,6 +28,10 @@ pub struct GenerateArgs {
     /// Generator: paper or default.
     #[arg(long, default_value = "default")]
     method: Method,
+    /// Leave out the capture's frame-to-frame jitter of trunk, arms and head (smooth curves for
+    /// animation).
+    #[arg(long)]
+    smooth: bool,
     /// Output file (default: standard output).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -49,10 +53,11 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
         ),
     };
     let input = model.generation_input(&skeleton)?;
-    let walk = generate(
-        input,
-        &GenerateOptions::new(args.cycles, args.seed, args.method),
-    )?;
+    let options = GenerateOptions {
+        smooth: args.smooth,
+        ..GenerateOptions::new(args.cycles, args.seed, args.method)
+    };
+    let walk = generate(input, &options)?;
     let encoding = match args.format {
         OutputFormat::Amc => WalkEncoding::Amc,
         OutputFormat::Bvh => WalkEncoding::Bvh,

@@ -47,6 +47,11 @@ pub struct GenerateOptions {
     pub variety: f64,
     /// Run the footskate cleanup (default generator only). Default true.
     pub footskate_cleanup: bool,
+    /// Leave out the capture's frame-to-frame jitter of the trunk, arms and head (default
+    /// generator only): smooth curves for animation rather than walks that look captured.
+    /// Default false.
+    #[serde(default)]
+    pub smooth: bool,
     /// Most frames the walk may have; generation refuses a longer one before allocating it.
     /// Default [`DEFAULT_MAX_FRAMES`].
     #[serde(default = "default_max_frames")]
@@ -68,6 +73,7 @@ impl Default for GenerateOptions {
             method: Method::Default,
             variety: 1.0,
             footskate_cleanup: true,
+            smooth: false,
             max_frames: DEFAULT_MAX_FRAMES,
         }
     }

@@ -10,6 +10,7 @@ mod encode;
 mod error;
 mod footskate;
 mod generate;
+mod jitter;
 mod joint_range;
 mod leg_ik;
 pub mod metrics;
@@ -31,6 +32,7 @@ pub use footskate::clean_footskate;
 pub use generate::{
     DEFAULT_MAX_FRAMES, GenerateOptions, GeneratedWalk, GenerationInput, Method, generate,
 };
+pub use jitter::Jitter;
 pub use joint_range::{JointRanges, soft_clamp};
 pub use paper::feature_indices;
 pub use phase::{FourierSeries, monotone_phase};

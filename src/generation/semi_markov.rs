@@ -20,16 +20,18 @@
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
 
+use super::body::Legs;
 use super::error::GenerationError;
 use super::footskate::clean_footskate;
 use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
+use super::jitter::{Jitter, JitterPath};
 use super::joint_range::JointRanges;
 use super::paper::feature_indices;
 use super::phase::monotone_phase;
 use super::root::{RootWriter, compose};
 use super::style::{GaitStyle, ROOT_VARIED};
 use super::style_bounds::MAX_STATE_FRAMES;
-use crate::mocap::{MotionLayout, axis_rotation};
+use crate::mocap::{MotionLayout, Segment, axis_rotation};
 use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -95,6 +97,27 @@ fn posture(style: &GaitStyle, d: usize, variety: f64, rng: &mut ChaCha8Rng) -> V
         *offset = variety * value.clamp(lo, hi);
     }
     posture
+}
+
+/// The style's jitter with none on the legs: a planted foot's captured joints wobble together so
+/// that the foot stays put, and independent wobble of each would make the foot skate.
+fn off_the_legs(input: GenerationInput<'_>, jitter: &[Jitter]) -> Vec<Jitter> {
+    let Ok(legs) = Legs::find(input.skeleton) else {
+        return jitter.to_vec();
+    };
+    let leg_bones: Vec<usize> = legs
+        .both()
+        .iter()
+        .flat_map(|leg| [leg.femur, leg.tibia, leg.foot, leg.toes])
+        .collect();
+    jitter
+        .iter()
+        .zip(&input.layout.channels)
+        .map(|(j, channel)| match input.skeleton.segment(&channel.bone) {
+            Some(Segment::Bone(bone)) if leg_bones.contains(&bone) => Jitter { sd_deg: 0.0, ..*j },
+            _ => *j,
+        })
+        .collect()
 }
 
 fn root_position(writer: &RootWriter, frame: &[f64]) -> Vector3<f64> {
@@ -175,6 +198,12 @@ pub fn generate(
         .collect();
     // Joint angles, then the varied root channels (zero for models without root deviations).
     let posture = posture(style, d, options.variety, &mut rng);
+    // Jitter blended into the walk's start over a quarter of a second.
+    let seam = (style.frame_rate_hz / 4.0).round() as usize;
+    let still_legs = off_the_legs(input, &style.jitter);
+    let jitter_scale = if options.smooth { 0.0 } else { options.variety };
+    let mut jitter = JitterPath::new(&still_legs, total, seam, jitter_scale, &mut rng);
+    let mut wobble = vec![0.0; style.jitter.len()];
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
         let mut out = posture.clone();
         for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
@@ -220,6 +249,10 @@ pub fn generate(
         let mut values = style.cycle.eval(p);
         for (v, b) in values.iter_mut().zip(&blend) {
             *v += b;
+        }
+        jitter.next_frame(&mut rng, &mut wobble);
+        for (v, w) in values.iter_mut().zip(&wobble) {
+            *v += w;
         }
         let mut frame = vec![0.0; layout.width()];
         for (c, &index) in indices.iter().enumerate() {

@@ -10,6 +10,7 @@
 use super::body::Legs;
 use super::durations::DurationModel;
 use super::error::GenerationError;
+use super::jitter::{Jitter, JitterEstimate};
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
 use super::root::{heading, tilt};
@@ -70,6 +71,10 @@ pub struct GaitStyle {
     /// One per entry of `cycle_deviations`; empty in models from before it was learnt.
     #[serde(default)]
     pub root_deviations: Vec<FourierSeries>,
+    /// Each joint angle's frame-to-frame jitter around those cycles' series (feature order).
+    /// Empty in models from before it was learnt.
+    #[serde(default)]
+    pub jitter: Vec<Jitter>,
     /// 0.5th and 99.5th percentile of each joint angle in the training walks (feature order).
     pub angle_range: Vec<(f64, f64)>,
     /// Share of training samples of each joint angle (feature order) below its ASF lower limit and
@@ -261,7 +266,7 @@ impl GaitStyle {
         let cycle = FourierSeries::fit(&aligned.phases, &aligned.rows, MEAN_HARMONICS).ok_or_else(
             || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
         )?;
-        let (cycle_deviations, root_deviations) = deviations(&aligned, &cycle, d);
+        let (cycle_deviations, root_deviations, jitter) = deviations(&aligned, &cycle, d);
         let angle_range = (0..d)
             .map(|c| {
                 let values: Vec<f64> = walks
@@ -289,6 +294,7 @@ impl GaitStyle {
             cycle,
             cycle_deviations,
             root_deviations,
+            jitter,
             angle_range,
             limit_shares,
             ground_m: quantile(&toes, 0.05),
@@ -399,13 +405,14 @@ fn runs_of(states: &[usize]) -> Vec<(usize, usize, usize)> {
 }
 
 /// Each complete cycle's deviation from the mean cycle (a low-order series): of the joint angles,
-/// and of the first [`ROOT_VARIED`] root channels.
+/// and of the first [`ROOT_VARIED`] root channels; and the joint angles' jitter around them.
 fn deviations(
     aligned: &Aligned,
     cycle: &FourierSeries,
     d: usize,
-) -> (Vec<FourierSeries>, Vec<FourierSeries>) {
+) -> (Vec<FourierSeries>, Vec<FourierSeries>, Vec<Jitter>) {
     let (mut joints, mut root) = (Vec::new(), Vec::new());
+    let mut jitter = JitterEstimate::new(d);
     let width = d + ROOT_VARIED;
     let mut start = 0;
     while start < aligned.rows.len() {
@@ -428,6 +435,15 @@ fn deviations(
                 })
                 .collect();
             if let Some(mut series) = FourierSeries::fit(phases, &residual, RESIDUAL_HARMONICS) {
+                let left: Vec<Vec<f64>> = phases
+                    .iter()
+                    .zip(&residual)
+                    .map(|(p, row)| {
+                        let fitted = series.eval(*p);
+                        row.iter().zip(fitted).map(|(r, f)| r - f).collect()
+                    })
+                    .collect();
+                jitter.add_cycle(&left);
                 let root_part = series.coefficients.split_off(d);
                 root.push(FourierSeries {
                     harmonics: series.harmonics,
@@ -438,7 +454,7 @@ fn deviations(
         }
         start = end;
     }
-    (joints, root)
+    (joints, root, jitter.finish())
 }
 
 fn paper_root(skeleton: &Skeleton, motion: &Motion, cycle_frames: usize) -> PaperRoot {

@@ -18,6 +18,8 @@ pub const FRAME_RATE_RANGE_HZ: (f64, f64) = (1.0, 1000.0);
 pub const MAX_CYCLE_DEVIATIONS: usize = 256;
 /// Largest joint angle (or Fourier coefficient of one) in degrees.
 const MAX_ABS_ANGLE_DEG: f64 = 1e4;
+/// Largest jitter standard deviation in degrees.
+const MAX_JITTER_SD_DEG: f64 = 90.0;
 /// Largest root height, travel or turn coefficient (m or rad per cycle).
 const MAX_ABS_ROOT: f64 = 100.0;
 /// Largest root channel value of the paper's root (ASF length units or degrees).
@@ -223,6 +225,29 @@ impl GaitStyle {
                 ROOT_VARIED,
                 &|_| MAX_ABS_ROOT,
             )?;
+        }
+        if !self.jitter.is_empty() && self.jitter.len() != channels {
+            return Err(implausible(
+                "jitter",
+                format!("{} entries for {channels} channels", self.jitter.len()),
+            ));
+        }
+        for (c, j) in self.jitter.iter().enumerate() {
+            within(
+                &format!("jitter[{c}].sd_deg"),
+                j.sd_deg,
+                0.0,
+                MAX_JITTER_SD_DEG,
+            )?;
+            if !j.is_stationary() {
+                return Err(implausible(
+                    format!("jitter[{c}]"),
+                    format!(
+                        "autocorrelations {:?} and {:?} are not those of a stationary process",
+                        j.lag1, j.lag2
+                    ),
+                ));
+            }
         }
         if self.angle_range.len() != channels {
             return Err(implausible(

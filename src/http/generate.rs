@@ -70,6 +70,9 @@ struct GenerateBody {
     method: Option<GenerationMethod>,
     /// Output format (default `amc`; the `Accept` header may also choose).
     format: Option<Format>,
+    /// Leave out the capture's frame-to-frame jitter of trunk, arms and head, for smooth
+    /// animation curves (default false: the walk wobbles as the subject's captures do).
+    smooth: Option<bool>,
 }
 
 #[utoipa::path(post, path = "/v1/subjects/{subject_id}/generate", tag = "generation",
@@ -114,6 +117,7 @@ async fn generate(
             GenerationMethod::Paper => Method::Paper,
         },
         format,
+        smooth: body.smooth.unwrap_or(false),
     };
     let stream = state
         .service

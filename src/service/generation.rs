@@ -50,6 +50,8 @@ pub struct GenerateRequest {
     pub method: Method,
     /// Output format.
     pub format: WalkFormat,
+    /// Leave out the capture's frame-to-frame jitter ([`GenerateOptions::smooth`]).
+    pub smooth: bool,
 }
 
 /// A generated walk, encoded.
@@ -102,6 +104,7 @@ impl Service {
         let limits = self.config().walks.clone();
         let options = GenerateOptions {
             max_frames: self.config().max_generated_frames,
+            smooth: request.smooth,
             ..GenerateOptions::new(request.cycles, request.seed, request.method)
         };
         let version = registered.version;
