@@ -1,4 +1,5 @@
-//! `gaitkeeper generate` from the command line: a trained model gives a BVH that parses back.
+//! `gaitkeeper generate` from the command line: a trained model gives a BVH that parses back, and
+//! `--smooth` the same walk without its jitter.
 
 mod common;
 
@@ -39,6 +40,21 @@ fn generate_writes_a_bvh_walk() {
     );
     let bvh = parse_bvh_str(&String::from_utf8(output.stdout).unwrap()).unwrap();
     assert!(bvh.frames > 150, "{} frames", bvh.frames);
+    // --smooth: the same walk without the jitter.
+    let smooth = Command::new(env!("CARGO_BIN_EXE_gaitkeeper"))
+        .arg("generate")
+        .arg(&model)
+        .arg("--asf")
+        .arg(common::asf_path("07"))
+        .args([
+            "--cycles", "2", "--seed", "3", "--format", "bvh", "--smooth",
+        ])
+        .output()
+        .unwrap();
+    assert!(smooth.status.success());
+    let smooth = parse_bvh_str(&String::from_utf8(smooth.stdout).unwrap()).unwrap();
+    assert_eq!(smooth.frames, bvh.frames);
+    assert!(smooth != bvh, "--smooth changed nothing");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

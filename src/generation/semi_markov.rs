@@ -11,8 +11,9 @@
 //! 2. The joint angles are the style's mean cycle at that phase, plus the walk's posture (the
 //!    constant part of one training cycle's deviation) and a per-cycle deviation (a random
 //!    unit-length mixture of the shapes of the training cycles' deviations) blended smoothly
-//!    into the next cycle's (the last cycle blends into the first), then softly clamped into the
-//!    subject's range ([`super::joint_range`]).
+//!    into the next cycle's (the last cycle blends into the first), plus the walk's own path of the
+//!    style's frame-to-frame jitter off the legs ([`super::jitter`]; none with `smooth`), then
+//!    softly clamped into the subject's range ([`super::joint_range`]).
 //! 3. The root's height and tilt come from the cycle, with the same posture and mixture of the
 //!    training cycles' root deviations (so the body's bob, sway and speed vary with the limbs);
 //!    its heading-frame velocity and turn rate (per unit phase) are integrated into a path. The
