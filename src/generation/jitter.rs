@@ -30,7 +30,7 @@ pub struct Jitter {
 
 impl Jitter {
     /// Whether `(lag1, lag2)` are the autocorrelations of a stationary process: `|lag1|` at most
-    /// [`MAX_LAG1`] and the 3×3 autocorrelation matrix positive definite.
+    /// 0.99 and the 3×3 autocorrelation matrix positive definite.
     pub fn is_stationary(&self) -> bool {
         let (r1, r2) = (self.lag1, self.lag2);
         r1.is_finite()

@@ -1,9 +1,9 @@
 //! The range each generated joint angle is kept in, and a smooth saturating clamp into it.
 //!
 //! The range of a channel is the subject's training range (0.5th–99.5th percentile). Pulling it in
-//! by a margin, or widening the clamp's knee, compresses the extremes every cycle reaches: a knee
-//! that never quite straightens in stance, feet that skate (07 skated in 0.21 of its contact frames
-//! with a 2% margin and a 4° knee, 0.13 with neither, against 0.20 in its real walks).
+//! by a margin, or widening the clamp's knee, compresses the extremes every cycle reaches, and the
+//! feet skate more (07 skated in 0.21 of its contact frames with a 2% margin and a 4° knee, 0.13
+//! with neither, against 0.20 in its real walks).
 //! ASF limits count only on bones that turn about one axis ([`single_dof_limits`]). Where the
 //! subject's training walks stay inside such a limit most of the time (beyond it in less
 //! than [`LIMIT_RESPECTED_SHARE`] of their frames), the subject respects the limit and the range

@@ -206,7 +206,7 @@ pub fn generate(
     let mut jitter = JitterPath::new(&still_legs, total, seam, jitter_scale, &mut rng);
     let mut wobble = vec![0.0; style.jitter.len()];
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
-        let mut out = posture.clone();
+        let mut out = vec![0.0; posture.len()];
         for (w, series) in weights[cycle].iter().zip(&style.cycle_deviations) {
             for (c, (o, v)) in out.iter_mut().zip(series.eval(p)).enumerate() {
                 *o += w * (v - series.mean(c));
@@ -245,7 +245,8 @@ pub fn generate(
         let blend: Vec<f64> = here
             .iter()
             .zip(&next)
-            .map(|(a, b)| ((1.0 - s) * a + s * b) / norm)
+            .zip(&posture)
+            .map(|((a, b), offset)| offset + ((1.0 - s) * a + s * b) / norm)
             .collect();
         let mut values = style.cycle.eval(p);
         for (v, b) in values.iter_mut().zip(&blend) {
