@@ -4,9 +4,9 @@
 //! (07's right thumb: about 2° around its cycle, correlated 0.7 with the next frame and not at all
 //! three frames on). A smooth series drops that, and a walk without it sweeps less than every real
 //! one. Each joint angle's residual is modelled as a stationary Gaussian AR(2) process, fitted by
-//! Yule–Walker to its variance and first two autocorrelations (an AR(1) of the same lag-one
-//! correlation would wander further than the capture does), and generation draws a fresh path per
-//! walk, looped without a seam.
+//! Yule–Walker to its first two autocorrelations (an AR(1) of the same lag-one correlation would
+//! wander further than the capture does) with its spread from the typical frame-to-frame step, and
+//! generation draws a fresh path per walk, looped without a seam.
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -16,6 +16,8 @@ use serde::{Deserialize, Serialize};
 const MAD_TO_SD: f64 = 1.482_602_218_505_602;
 /// Largest lag-one autocorrelation a style may hold.
 pub const MAX_LAG1: f64 = 0.99;
+/// Largest jitter standard deviation a style may hold (degrees).
+pub const MAX_SD_DEG: f64 = 90.0;
 
 /// One joint angle's jitter: the residual's spread and first two autocorrelations.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -117,7 +119,9 @@ impl JitterEstimate {
                     let lag1 = (sums[1] / sums[0]).clamp(-MAX_LAG1, MAX_LAG1);
                     // A stationary process's step has variance 2 σ² (1 − lag1).
                     Jitter {
-                        sd_deg: (step_variance.max(0.0) / (2.0 * (1.0 - lag1))).sqrt(),
+                        sd_deg: (step_variance.max(0.0) / (2.0 * (1.0 - lag1)))
+                            .sqrt()
+                            .min(MAX_SD_DEG),
                         lag1,
                         lag2: sums[2] / sums[0],
                     }
@@ -179,7 +183,7 @@ impl JitterPath {
         // A stationary Gaussian process is reversible: the same recursion run backwards from
         // frames 1 and 0 gives frames −1, −2, …, −blend.
         let mut lead_in = vec![vec![0.0; jitter.len()]; blend];
-        let mut state: Vec<[f64; 2]> = start.iter().map(|&[x0, x1]| [x0, x1]).collect();
+        let mut state = start.clone();
         for slot in lead_in.iter_mut().rev() {
             for ((s, j), out) in state.iter_mut().zip(jitter).zip(slot.iter_mut()) {
                 let value = step(j, *s, rng);
@@ -198,12 +202,13 @@ impl JitterPath {
         }
     }
 
-    /// Writes the next frame's jitter per channel (degrees) into `out`.
+    /// Writes the next frame's jitter per channel (degrees) into `out`; past the last frame the
+    /// path simply goes on.
     pub fn next_frame<R: Rng>(&mut self, rng: &mut R, out: &mut [f64]) {
         let blend = self.lead_in.len();
         let into_start = (self.frame + blend)
             .checked_sub(self.frames)
-            .filter(|_| blend > 0);
+            .filter(|&k| k < blend);
         for (c, (o, j)) in out.iter_mut().zip(&self.jitter).enumerate() {
             let recent = &mut self.recent[c];
             let mut value = match self.frame {

@@ -4,6 +4,7 @@
 
 use super::durations::DurationModel;
 use super::error::GenerationError;
+use super::jitter::MAX_SD_DEG as MAX_JITTER_SD_DEG;
 use super::phase::FourierSeries;
 use super::style::{GaitStyle, MEAN_HARMONICS, RESIDUAL_HARMONICS, ROOT_CHANNELS, ROOT_VARIED};
 
@@ -18,8 +19,6 @@ pub const FRAME_RATE_RANGE_HZ: (f64, f64) = (1.0, 1000.0);
 pub const MAX_CYCLE_DEVIATIONS: usize = 256;
 /// Largest joint angle (or Fourier coefficient of one) in degrees.
 const MAX_ABS_ANGLE_DEG: f64 = 1e4;
-/// Largest jitter standard deviation in degrees.
-const MAX_JITTER_SD_DEG: f64 = 90.0;
 /// Largest root height, travel or turn coefficient (m or rad per cycle).
 const MAX_ABS_ROOT: f64 = 100.0;
 /// Largest root channel value of the paper's root (ASF length units or degrees).
