@@ -175,27 +175,19 @@ async fn enroll_identify_restart_export_erase() {
     let motion = gaitkeeper::mocap::parse_amc_str(&text, &skeleton).expect("generated AMC parses");
     assert_eq!(motion.frames(), frames);
     assert!(frames > 150, "{frames} frames for 3 cycles");
-    let again = http
-        .post(server.url("/v1/subjects/39/generate"))
-        .bearer_auth(ADMIN_KEY)
-        .json(&serde_json::json!({"cycles": 3, "seed": 5}))
-        .send()
-        .await
-        .expect("generate")
-        .text()
-        .await
-        .expect("body");
+    let generate_text = |body: Value| {
+        let request = http
+            .post(server.url("/v1/subjects/39/generate"))
+            .bearer_auth(ADMIN_KEY)
+            .json(&body);
+        async move {
+            let answer = request.send().await.expect("generate");
+            answer.text().await.expect("body")
+        }
+    };
+    let again = generate_text(serde_json::json!({"cycles": 3, "seed": 5})).await;
     assert_eq!(again, text, "the same seed gives the same walk");
-    let smooth = http
-        .post(server.url("/v1/subjects/39/generate"))
-        .bearer_auth(ADMIN_KEY)
-        .json(&serde_json::json!({"cycles": 3, "seed": 5, "smooth": true}))
-        .send()
-        .await
-        .expect("generate")
-        .text()
-        .await
-        .expect("body");
+    let smooth = generate_text(serde_json::json!({"cycles": 3, "seed": 5, "smooth": true})).await;
     let smooth = gaitkeeper::mocap::parse_amc_str(&smooth, &skeleton).expect("smooth AMC parses");
     assert_eq!(smooth.frames(), frames, "smooth changes no timing");
     assert_ne!(
