@@ -4,7 +4,9 @@ mod common;
 
 use gaitkeeper::features::extract_features;
 use gaitkeeper::generation::metrics::{Reference, WalkFrames, contact_metrics, evaluate};
-use gaitkeeper::generation::{GaitStyle, GenerateOptions, GenerationInput, Legs, Method, generate};
+use gaitkeeper::generation::{
+    GaitStyle, GenerateOptions, GenerationInput, Leg, Legs, Method, generate,
+};
 use gaitkeeper::mocap::bvh::{parse_bvh_str, write_bvh};
 use gaitkeeper::mocap::{
     Dof, Kinematics, MotionLayout, Segment, Skeleton, parse_amc_str, segment_bone, write_amc,
@@ -229,11 +231,7 @@ fn hands_wobble_as_captured_and_smooth_leaves_only_that_out() {
     // Legs and root are the same: the jitter is drawn for them too, at zero, so every other
     // random step stays where it was, and a wobbling leg would skate its planted foot.
     let legs = Legs::find(&t.skeleton).unwrap();
-    let leg_bones: Vec<usize> = legs
-        .both()
-        .iter()
-        .flat_map(|l| [l.femur, l.tibia, l.foot, l.toes])
-        .collect();
+    let leg_bones: Vec<usize> = legs.both().iter().flat_map(Leg::bones).collect();
     let still: Vec<usize> = layout
         .segments
         .iter()

@@ -26,6 +26,13 @@ pub struct Leg {
     pub toe_joint: usize,
 }
 
+impl Leg {
+    /// Bone indices of femur, tibia, foot and toes.
+    pub fn bones(&self) -> [usize; 4] {
+        [self.femur, self.tibia, self.foot, self.toes]
+    }
+}
+
 /// Left and right legs of a CMU-style skeleton.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Legs {

@@ -43,13 +43,32 @@ impl Jitter {
     }
 
     /// The AR(2) coefficients `(φ1, φ2)` and the innovation's standard deviation (unit variance).
-    fn recursion(&self) -> (f64, f64, f64) {
+    fn recursion(&self) -> Recursion {
         let (r1, r2) = (self.lag1, self.lag2);
         let det = 1.0 - r1 * r1;
         let phi1 = r1 * (1.0 - r2) / det;
         let phi2 = (r2 - r1 * r1) / det;
         let innovation = (1.0 - phi1 * r1 - phi2 * r2).max(0.0).sqrt();
-        (phi1, phi2, innovation)
+        Recursion {
+            phi1,
+            phi2,
+            innovation,
+        }
+    }
+}
+
+/// One channel's unit-variance AR(2) recursion.
+#[derive(Debug, Clone, Copy)]
+struct Recursion {
+    phi1: f64,
+    phi2: f64,
+    innovation: f64,
+}
+
+impl Recursion {
+    /// The next value from the last two (most recent first).
+    fn step<R: Rng>(&self, recent: [f64; 2], rng: &mut R) -> f64 {
+        self.phi1 * recent[0] + self.phi2 * recent[1] + self.innovation * normal(rng)
     }
 }
 
@@ -151,6 +170,7 @@ impl JitterEstimate {
 /// last frame leads into its first as any two consecutive frames do.
 pub struct JitterPath {
     jitter: Vec<Jitter>,
+    recursions: Vec<Recursion>,
     scale: f64,
     frames: usize,
     /// Per channel: the last two values, most recent first.
@@ -171,6 +191,7 @@ impl JitterPath {
         rng: &mut R,
     ) -> Self {
         let blend = blend.min(frames / 2);
+        let recursions: Vec<Recursion> = jitter.iter().map(Jitter::recursion).collect();
         // Frames 0 and 1 from their joint stationary distribution.
         let start: Vec<[f64; 2]> = jitter
             .iter()
@@ -185,14 +206,15 @@ impl JitterPath {
         let mut lead_in = vec![vec![0.0; jitter.len()]; blend];
         let mut state = start.clone();
         for slot in lead_in.iter_mut().rev() {
-            for ((s, j), out) in state.iter_mut().zip(jitter).zip(slot.iter_mut()) {
-                let value = step(j, *s, rng);
+            for ((s, r), out) in state.iter_mut().zip(&recursions).zip(slot.iter_mut()) {
+                let value = r.step(*s, rng);
                 *s = [value, s[0]];
                 *out = value;
             }
         }
         JitterPath {
             jitter: jitter.to_vec(),
+            recursions,
             scale,
             frames,
             // Before frame 0 the recursion is primed so that its first two outputs are `start`.
@@ -215,7 +237,7 @@ impl JitterPath {
                 0 => recent[1],
                 1 => recent[0],
                 _ => {
-                    let value = step(j, *recent, rng);
+                    let value = self.recursions[c].step(*recent, rng);
                     *recent = [value, recent[0]];
                     value
                 }
@@ -236,12 +258,6 @@ impl JitterPath {
 
 fn normal<R: Rng>(rng: &mut R) -> f64 {
     StandardNormal.sample(rng)
-}
-
-/// One step of the unit-variance AR(2) recursion from the last two values (most recent first).
-fn step<R: Rng>(jitter: &Jitter, recent: [f64; 2], rng: &mut R) -> f64 {
-    let (phi1, phi2, innovation) = jitter.recursion();
-    phi1 * recent[0] + phi2 * recent[1] + innovation * normal(rng)
 }
 
 #[cfg(test)]

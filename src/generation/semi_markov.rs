@@ -21,7 +21,7 @@
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
 
-use super::body::Legs;
+use super::body::{Leg, Legs};
 use super::error::GenerationError;
 use super::footskate::clean_footskate;
 use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
@@ -106,11 +106,7 @@ fn off_the_legs(input: GenerationInput<'_>, jitter: &[Jitter]) -> Vec<Jitter> {
     let Ok(legs) = Legs::find(input.skeleton) else {
         return jitter.to_vec();
     };
-    let leg_bones: Vec<usize> = legs
-        .both()
-        .iter()
-        .flat_map(|leg| [leg.femur, leg.tibia, leg.foot, leg.toes])
-        .collect();
+    let leg_bones: Vec<usize> = legs.both().iter().flat_map(Leg::bones).collect();
     jitter
         .iter()
         .zip(&input.layout.channels)
