@@ -48,7 +48,7 @@ pub struct ProbeConditions {
     pub gallery: Vec<String>,
     /// Whole unseen walks at 120 Hz (the reference).
     pub whole: ConditionPoint,
-    /// Windows of each length at 120 Hz, every [`WINDOW_HOP_S`] seconds.
+    /// Windows of each length at 120 Hz, every 0.5 s (`WINDOW_HOP_S`).
     pub windows: Vec<ConditionPoint>,
     /// Windows of each length captured at 30 Hz.
     pub windows_30_hz: Vec<ConditionPoint>,

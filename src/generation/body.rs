@@ -3,7 +3,7 @@
 use super::error::GenerationError;
 use crate::mocap::{Dof, MotionLayout, Segment, Skeleton};
 
-/// Joint indices of one leg in [`Kinematics`] numbering (`1 + bone` is the end of a bone).
+/// Joint indices of one leg in [`crate::mocap::Kinematics`] numbering (`1 + bone` is the end of a bone).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Leg {
     /// Bone index of the femur.

@@ -130,7 +130,7 @@ fn targets(
 /// foot's stance phases (`phase` is the cumulative gait phase per frame, if known), solves leg IK
 /// towards the held positions, smooths the angle corrections and keeps the legs inside `ranges`.
 /// The smoothing and the joint ranges can leave a foot short of the ground's surface, so up to
-/// [`LIFT_PASSES`] more passes lift what is still below it. The root channels are not touched.
+/// `LIFT_PASSES` (8) more passes lift what is still below it. The root channels are not touched.
 pub fn clean_footskate(
     skeleton: &Skeleton,
     layout: &MotionLayout,

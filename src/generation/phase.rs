@@ -73,7 +73,7 @@ pub fn basis(phase: f64, harmonics: usize) -> Vec<f64> {
 pub struct FourierSeries {
     /// Harmonics per channel.
     pub harmonics: usize,
-    /// `coefficients[channel]` in [`basis`] order.
+    /// `coefficients[channel]` in `basis` order.
     pub coefficients: Vec<Vec<f64>>,
 }
 

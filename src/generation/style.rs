@@ -67,7 +67,7 @@ pub struct GaitStyle {
     /// Each complete training cycle's joint-angle deviation from the mean.
     pub cycle_deviations: Vec<FourierSeries>,
     /// The same cycles' deviations of the root: its height, tilt and heading-frame travel (the
-    /// first [`ROOT_VARIED`] of [`ROOT_CHANNELS`]; the turn is left out so the walk runs straight).
+    /// first `ROOT_VARIED` (6) of [`ROOT_CHANNELS`]; the turn is left out so the walk runs straight).
     /// One per entry of `cycle_deviations`; empty in models from before it was learnt.
     #[serde(default)]
     pub root_deviations: Vec<FourierSeries>,

@@ -87,7 +87,7 @@ impl Cohort {
     }
 
     /// Cuts each person's walks into windows of [`COHORT_WINDOW_FRAMES`] (a shorter walk is one
-    /// window) and keeps [`COHORT_WINDOWS_PER_PERSON`] per person, taken round-robin over the
+    /// window) and keeps `COHORT_WINDOWS_PER_PERSON` (4) per person, taken round-robin over the
     /// person's captures so every capture contributes. `walks`: person, capture name, raw angles.
     pub fn from_walks(layout: FeatureLayout, walks: &[(String, String, DMatrix<f64>)]) -> Cohort {
         let mut people: Vec<&str> = walks.iter().map(|(p, _, _)| p.as_str()).collect();

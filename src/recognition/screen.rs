@@ -29,7 +29,7 @@ const TINY: f64 = 1e-300;
 const EXP_FLOOR: f64 = -690.0;
 
 /// A probe walk's raw features for screening: channel-major `f32`, frames padded to a multiple
-/// of [`FRAMES_PER_BLOCK`]; optionally what each frame is measured against.
+/// of `FRAMES_PER_BLOCK` (16); optionally what each frame is measured against.
 #[derive(Debug, Clone)]
 pub struct Probe {
     frames: usize,

@@ -125,7 +125,7 @@ impl KeyRing {
 
     /// Checks a presented key text. A key id not in the cache (a key made by the CLI or another
     /// replica) is looked up in the store once when `may_look_up`; ids the store did not know
-    /// are refused from memory for [`UNKNOWN_KEY_TTL`].
+    /// are refused from memory for 30 s (`UNKNOWN_KEY_TTL`).
     pub async fn authenticate(
         &self,
         store: &Store,
