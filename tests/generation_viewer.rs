@@ -10,9 +10,9 @@ mod common;
 
 use gaitkeeper::generation::metrics::{
     Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
-    position_windows,
+    position_windows, walk_poses,
 };
-use gaitkeeper::generation::{GenerateOptions, Method, generate};
+use gaitkeeper::generation::{GenerateOptions, Legs, Method, generate};
 use gaitkeeper::mocap::{Kinematics, MotionLayout, Segment};
 use gaitkeeper::model::TrainConfig;
 
@@ -47,6 +47,7 @@ fn judge(subject: &str) -> Judged {
         WalkFrames {
             frames: w.collect(),
             frame_rate_hz: rate,
+            level_floor: false,
         }
     };
     let cleaned: Vec<WalkFrames> = (0..SEEDS).map(|s| walk(s, true)).collect();
@@ -63,10 +64,11 @@ fn judge(subject: &str) -> Judged {
             .collect()
     };
     let kinematics = Kinematics::new(&skeleton, &MotionLayout::for_skeleton(&skeleton));
+    let legs = Legs::find(&skeleton).unwrap();
     let windows = |walks: &[WalkFrames]| -> Vec<Vec<Vec<f64>>> {
         walks
             .iter()
-            .map(|w| position_windows(&kinematics, &w.frames, w.frame_rate_hz))
+            .map(|w| position_windows(&walk_poses(&kinematics, &legs, w), w.frame_rate_hz))
             .collect()
     };
     let two_sample = nearest_neighbour_accuracy(&windows(&real), &windows(&cleaned));

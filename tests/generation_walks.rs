@@ -144,11 +144,13 @@ fn our_walk_loops_and_beats_the_paper_on_skating() {
     let ours = WalkFrames {
         frames: ours.collect(),
         frame_rate_hz: rate,
+        level_floor: false,
     };
     let paper = generate(input(t), &GenerateOptions::new(3, 0, Method::Paper)).unwrap();
     let paper = WalkFrames {
         frames: paper.collect(),
         frame_rate_hz: rate,
+        level_floor: false,
     };
     let ours = evaluate(&reference, &t.skeleton, &ours, true).unwrap();
     let paper = evaluate(&reference, &t.skeleton, &paper, true).unwrap();

@@ -7,10 +7,11 @@ use clap::Args;
 use gaitkeeper::features::extract_features;
 use gaitkeeper::generation::metrics::{
     Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
-    position_windows,
+    position_windows, walk_poses,
 };
 use gaitkeeper::generation::{
-    FigureRow, GaitStyle, GenerateOptions, GenerationInput, Method, generate, stick_figures_svg,
+    FigureRow, GaitStyle, GenerateOptions, GenerationInput, Legs, Method, generate,
+    stick_figures_svg,
 };
 use gaitkeeper::mocap::{
     Kinematics, Motion, MotionLayout, ReadOptions, Skeleton, read_amc_file, read_asf_file,
@@ -274,6 +275,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             WalkFrames {
                 frames: paper.collect(),
                 frame_rate_hz: rate,
+                level_floor: false,
             },
         ));
         for seed in 0..args.seeds {
@@ -290,6 +292,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
                 WalkFrames {
                     frames: walk.collect(),
                     frame_rate_hz: rate,
+                    level_floor: false,
                 },
             ));
         }
@@ -349,9 +352,10 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
             &subject.skeleton,
             &MotionLayout::for_skeleton(&subject.skeleton),
         );
+        let legs = Legs::find(&subject.skeleton)?;
         let windows = |walks: &mut dyn Iterator<Item = &WalkFrames>| -> Vec<Vec<Vec<f64>>> {
             walks
-                .map(|w| position_windows(&kinematics, &w.frames, w.frame_rate_hz))
+                .map(|w| position_windows(&walk_poses(&kinematics, &legs, w), w.frame_rate_hz))
                 .collect()
         };
         let ours: Vec<&WalkFrames> = generated

@@ -8,6 +8,7 @@ mod body;
 mod durations;
 mod encode;
 mod error;
+mod floor;
 mod footskate;
 mod generate;
 mod jitter;
@@ -28,6 +29,7 @@ pub use body::{Leg, Legs};
 pub use durations::DurationModel;
 pub use encode::{WalkEncoding, write_walk};
 pub use error::GenerationError;
+pub use floor::{FloorTilt, MAX_RISE, MIN_TRAVEL_M};
 pub use footskate::clean_footskate;
 pub use generate::{
     DEFAULT_MAX_FRAMES, GenerateOptions, GeneratedWalk, GenerationInput, Method, generate,

@@ -10,6 +10,7 @@
 use super::body::Legs;
 use super::durations::DurationModel;
 use super::error::GenerationError;
+use super::floor::FloorTilt;
 use super::jitter::{Jitter, JitterEstimate};
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
@@ -214,10 +215,15 @@ impl GaitStyle {
             even_out_cycles(&mut anchor_t, &anchor_phase, &shares);
             let kin = Kinematics::new(skeleton, &motion.layout);
             let legs = Legs::find(skeleton)?;
-            let poses: Vec<_> = motion
+            let mut poses: Vec<_> = motion
                 .iter_frames()
                 .map(|f| kin.pose(f, motion.angle_unit))
                 .collect();
+            let raw_positions: Vec<_> = poses.iter().map(|p| p.positions.clone()).collect();
+            let floor = FloorTilt::fit(&raw_positions, &legs);
+            for pose in &mut poses {
+                floor.level(pose);
+            }
             for p in &poses {
                 toes.push(p.positions[legs.left.toe_joint].y);
                 toes.push(p.positions[legs.right.toe_joint].y);

@@ -35,7 +35,8 @@ pub use viewer::{
 
 use super::body::{Legs, channel};
 use super::error::GenerationError;
-use crate::mocap::{AngleUnit, Dof, Kinematics, Motion, MotionLayout, Segment, Skeleton};
+use super::floor::FloorTilt;
+use crate::mocap::{AngleUnit, Dof, Kinematics, Motion, MotionLayout, Pose, Segment, Skeleton};
 use nalgebra::{DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -53,10 +54,14 @@ pub struct WalkFrames {
     pub frames: Vec<Vec<f64>>,
     /// Frames per second.
     pub frame_rate_hz: f64,
+    /// Whether the floor is fitted from the feet and levelled before measuring ([`FloorTilt`]):
+    /// captures are, generated walks stand on the flat ground they were generated for.
+    pub level_floor: bool,
 }
 
 impl WalkFrames {
-    /// Re-lays a motion's frames into the canonical layout, rotations in degrees.
+    /// Re-lays a captured motion's frames into the canonical layout, rotations in degrees; its
+    /// floor is levelled when measured.
     pub fn from_motion(skeleton: &Skeleton, motion: &Motion) -> WalkFrames {
         let target = MotionLayout::for_skeleton(skeleton);
         let mut map = Vec::with_capacity(target.width());
@@ -85,6 +90,7 @@ impl WalkFrames {
         WalkFrames {
             frames,
             frame_rate_hz: motion.frame_rate_hz,
+            level_floor: true,
         }
     }
 }
@@ -172,12 +178,33 @@ struct Analysed {
     cycles: Vec<(usize, usize)>,
 }
 
-fn analyse(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames, ground_m: f64) -> Analysed {
-    let min_stance_frames = (MIN_STANCE_S * walk.frame_rate_hz).round().max(1.0) as usize;
-    let mut positions = Vec::with_capacity(walk.frames.len());
-    let mut headings: Vec<f64> = Vec::with_capacity(walk.frames.len());
-    for frame in &walk.frames {
-        let pose = kinematics.pose(frame, AngleUnit::Degrees);
+/// The pose of every frame of `walk` (its canonical layout, degrees), levelled when the walk asks
+/// for it ([`WalkFrames::level_floor`]).
+pub fn walk_poses(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames) -> Vec<Pose> {
+    let mut poses: Vec<Pose> = walk
+        .frames
+        .iter()
+        .map(|frame| kinematics.pose(frame, AngleUnit::Degrees))
+        .collect();
+    if walk.level_floor {
+        let raw: Vec<Vec<Vector3<f64>>> = poses.iter().map(|p| p.positions.clone()).collect();
+        let tilt = FloorTilt::fit(&raw, legs);
+        for pose in &mut poses {
+            tilt.level(pose);
+        }
+    }
+    poses
+}
+
+/// Joint positions of every frame ([`walk_poses`]) and the root's unwrapped heading (degrees).
+fn positions(
+    kinematics: &Kinematics,
+    legs: &Legs,
+    walk: &WalkFrames,
+) -> (Vec<Vec<Vector3<f64>>>, Vec<f64>) {
+    let poses = walk_poses(kinematics, legs, walk);
+    let mut headings: Vec<f64> = Vec::with_capacity(poses.len());
+    for pose in &poses {
         let r = pose.rotations[0];
         let raw = r[(0, 2)].atan2(r[(2, 2)]).to_degrees();
         let heading = match headings.last() {
@@ -185,14 +212,22 @@ fn analyse(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames, ground_m: f6
             None => raw,
         };
         headings.push(heading);
-        positions.push(pose.positions);
     }
+    (poses.into_iter().map(|p| p.positions).collect(), headings)
+}
+
+fn analyse(
+    (positions, headings): (Vec<Vec<Vector3<f64>>>, Vec<f64>),
+    legs: &Legs,
+    frame_rate_hz: f64,
+    ground_m: f64,
+) -> Analysed {
+    let min_stance_frames = (MIN_STANCE_S * frame_rate_hz).round().max(1.0) as usize;
     let contacts = contacts(&positions, legs, ground_m);
     let cycles = cycle_ranges(&contacts, MIN_CYCLE_FRAMES, min_stance_frames);
     Analysed {
         positions,
         headings,
-
         cycles,
     }
 }
@@ -223,10 +258,13 @@ impl Reference {
         let legs = Legs::find(skeleton)?;
         let layout = MotionLayout::for_skeleton(skeleton);
         let kinematics = Kinematics::new(skeleton, &layout);
+        let placed: Vec<_> = walks
+            .iter()
+            .map(|walk| positions(&kinematics, &legs, walk))
+            .collect();
         let mut toes = Vec::new();
-        for walk in walks {
-            for frame in &walk.frames {
-                let p = kinematics.pose(frame, AngleUnit::Degrees).positions;
+        for (walk_positions, _) in &placed {
+            for p in walk_positions {
                 toes.push(p[legs.left.toe_joint].y);
                 toes.push(p[legs.right.toe_joint].y);
             }
@@ -252,8 +290,8 @@ impl Reference {
         let mut params = Vec::new();
         let mut features = Vec::new();
         let mut owner = Vec::new();
-        for (index, walk) in walks.iter().enumerate() {
-            let a = analyse(&kinematics, &legs, walk, ground_m);
+        for (index, (walk, placed)) in walks.iter().zip(placed).enumerate() {
+            let a = analyse(placed, &legs, walk.frame_rate_hz, ground_m);
             for &range in &a.cycles {
                 params.push(
                     parameters(
@@ -324,7 +362,12 @@ pub fn evaluate(
     let layout = MotionLayout::for_skeleton(skeleton);
     let kinematics = Kinematics::new(skeleton, &layout);
     let angles = angle_channels(skeleton);
-    let a = analyse(&kinematics, &legs, walk, reference.ground_m);
+    let a = analyse(
+        positions(&kinematics, &legs, walk),
+        &legs,
+        walk.frame_rate_hz,
+        reference.ground_m,
+    );
     let contact = contact_metrics(&a.positions, &legs, reference.ground_m, walk.frame_rate_hz);
     let limits = LimitMetrics {
         asf: violations(&walk.frames, &asf_limits(skeleton, &layout)),

@@ -8,7 +8,7 @@
 //! both classes subsampled evenly to the same number of windows.
 
 use crate::generation::root::heading;
-use crate::mocap::{AngleUnit, Kinematics};
+use crate::mocap::Pose;
 use nalgebra::Vector3;
 
 /// Poses per window.
@@ -18,23 +18,15 @@ pub const POSE_SPACING_S: f64 = 0.05;
 /// Time between the starts of consecutive windows (s).
 pub const WINDOW_STRIDE_S: f64 = 0.1;
 
-/// The windows of one walk (frames in the layout `kinematics` was built for, degrees).
-pub fn position_windows(
-    kinematics: &Kinematics,
-    frames: &[Vec<f64>],
-    frame_rate_hz: f64,
-) -> Vec<Vec<f64>> {
+/// The windows of one walk, from the pose of each frame ([`walk_poses`](super::walk_poses)).
+pub fn position_windows(poses: &[Pose], frame_rate_hz: f64) -> Vec<Vec<f64>> {
     let spacing = ((POSE_SPACING_S * frame_rate_hz).round() as usize).max(1);
     let stride = ((WINDOW_STRIDE_S * frame_rate_hz).round() as usize).max(1);
     let span = spacing * (WINDOW_POSES - 1);
-    if frames.len() <= span {
+    if poses.len() <= span {
         return Vec::new();
     }
-    let poses: Vec<_> = frames
-        .iter()
-        .map(|f| kinematics.pose(f, AngleUnit::Degrees))
-        .collect();
-    (0..frames.len() - span)
+    (0..poses.len() - span)
         .step_by(stride)
         .map(|start| {
             let first = &poses[start];
