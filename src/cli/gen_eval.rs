@@ -239,7 +239,7 @@ pub fn run(args: &GenEvalArgs) -> Result<()> {
     let _ = writeln!(
         markdown,
         "Per subject: model trained with `gaitkeeper::model::train_subject` (the defaults of `train`, so the HMM and the generation style are exactly what `train` + `generate` give) on the first {} walks; the reference \
-         (ground, joint ranges, cycles, PCA) is built from all of the subject's real walks. Real = every \
+         (ground, joint ranges, cycles, PCA) is built from all of the subject's real walks, each levelled first. Real = every \
          real walk; paper = the paper's generator, {} cycles; ours = the default generator, {} cycles, \
          seeds 0..{}. Identity = share of generated walks that the recogniser assigns to the right subject \
          (HMM: highest per-frame log-likelihood over the {} subject models; DTW: 1-NN over all real walks).\n",
@@ -441,10 +441,17 @@ fn write_subject_markdown(
 ) {
     let _ = writeln!(
         md,
-        "## Subject {}\n\nReference: ground {:.3} m, median frame-to-frame change {:.2}°, {} real cycles, \
-         split-half Fréchet {}, real diversity {:.2}°. Trained on {}.\n",
+        "## Subject {}\n\nReference: ground {:.3} m, floors levelled (rise per walk {} cm/m), median \
+         frame-to-frame change {:.2}°, {} real cycles, split-half Fréchet {}, real diversity {:.2}°. \
+         Trained on {}.\n",
         subject.id,
         reference.ground_m,
+        reference
+            .floor_rise
+            .iter()
+            .map(|r| format!("{:.1}", 100.0 * r))
+            .collect::<Vec<_>>()
+            .join(", "),
         reference.median_step_deg,
         reference.cycles,
         fmt_opt(reference.split_half_frechet, 1),

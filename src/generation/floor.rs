@@ -1,7 +1,7 @@
 //! The tilt of a capture's floor along the direction of travel, and the rotation that levels it.
 //!
-//! Some CMU sessions were calibrated a little off level: every walk of subject 07 climbs about
-//! 1.5–2 cm per metre of travel, so its feet sit some 6 cm higher at the end of the walk than at
+//! Some CMU sessions were calibrated a little off level: every walk of subject 07 climbs
+//! about 2 cm per metre of travel, so its feet sit some 7 cm higher at the end of the walk than at
 //! the start, and a flat ground height takes the late stances for swing. The floor is fitted to the
 //! lowest foot point of every frame and the whole walk is rotated about it, so heights, contacts and
 //! the root's height are measured from the floor the person walked on.

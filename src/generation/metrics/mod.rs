@@ -124,8 +124,11 @@ pub struct ParameterStats {
 /// What generated walks are compared against, built from one subject's real walks only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
-    /// Ground height: 5th percentile of toe-tip height over the real walks (m).
+    /// Ground height: 5th percentile of toe-tip height over the real walks, levelled (m).
     pub ground_m: f64,
+    /// Rise of each real walk's floor that was levelled away (m per m of travel; [`FloorTilt`]).
+    #[serde(default)]
+    pub floor_rise: Vec<f64>,
     /// `(channel, p0.5, p99.5)` of every joint angle over the real walks (degrees).
     pub real_range: Vec<(usize, f64, f64)>,
     /// Median frame-to-frame change of the joint angles in the real walks (degrees).
@@ -181,28 +184,39 @@ struct Analysed {
 /// The pose of every frame of `walk` (its canonical layout, degrees), levelled when the walk asks
 /// for it ([`WalkFrames::level_floor`]).
 pub fn walk_poses(kinematics: &Kinematics, legs: &Legs, walk: &WalkFrames) -> Vec<Pose> {
+    levelled_poses(kinematics, legs, walk).0
+}
+
+/// [`walk_poses`] and the floor that was levelled ([`FloorTilt::LEVEL`] if none was).
+fn levelled_poses(
+    kinematics: &Kinematics,
+    legs: &Legs,
+    walk: &WalkFrames,
+) -> (Vec<Pose>, FloorTilt) {
     let mut poses: Vec<Pose> = walk
         .frames
         .iter()
         .map(|frame| kinematics.pose(frame, AngleUnit::Degrees))
         .collect();
-    if walk.level_floor {
-        let raw: Vec<Vec<Vector3<f64>>> = poses.iter().map(|p| p.positions.clone()).collect();
-        let tilt = FloorTilt::fit(&raw, legs);
-        for pose in &mut poses {
-            tilt.level(pose);
-        }
+    if !walk.level_floor {
+        return (poses, FloorTilt::LEVEL);
     }
-    poses
+    let raw: Vec<Vec<Vector3<f64>>> = poses.iter().map(|p| p.positions.clone()).collect();
+    let tilt = FloorTilt::fit(&raw, legs);
+    for pose in &mut poses {
+        tilt.level(pose);
+    }
+    (poses, tilt)
 }
 
-/// Joint positions of every frame ([`walk_poses`]) and the root's unwrapped heading (degrees).
+/// Joint positions of every frame ([`walk_poses`]), the root's unwrapped heading (degrees) and the
+/// floor that was levelled.
 fn positions(
     kinematics: &Kinematics,
     legs: &Legs,
     walk: &WalkFrames,
-) -> (Vec<Vec<Vector3<f64>>>, Vec<f64>) {
-    let poses = walk_poses(kinematics, legs, walk);
+) -> (Vec<Vec<Vector3<f64>>>, Vec<f64>, FloorTilt) {
+    let (poses, tilt) = levelled_poses(kinematics, legs, walk);
     let mut headings: Vec<f64> = Vec::with_capacity(poses.len());
     for pose in &poses {
         let r = pose.rotations[0];
@@ -213,11 +227,15 @@ fn positions(
         };
         headings.push(heading);
     }
-    (poses.into_iter().map(|p| p.positions).collect(), headings)
+    (
+        poses.into_iter().map(|p| p.positions).collect(),
+        headings,
+        tilt,
+    )
 }
 
 fn analyse(
-    (positions, headings): (Vec<Vec<Vector3<f64>>>, Vec<f64>),
+    (positions, headings, _): (Vec<Vec<Vector3<f64>>>, Vec<f64>, FloorTilt),
     legs: &Legs,
     frame_rate_hz: f64,
     ground_m: f64,
@@ -263,13 +281,14 @@ impl Reference {
             .map(|walk| positions(&kinematics, &legs, walk))
             .collect();
         let mut toes = Vec::new();
-        for (walk_positions, _) in &placed {
+        for (walk_positions, _, _) in &placed {
             for p in walk_positions {
                 toes.push(p[legs.left.toe_joint].y);
                 toes.push(p[legs.right.toe_joint].y);
             }
         }
         let ground_m = quantile(&toes, 0.05);
+        let floor_rise = placed.iter().map(|(_, _, tilt)| tilt.rise()).collect();
         let angles = angle_channels(skeleton);
         let real_range = angles
             .iter()
@@ -339,6 +358,7 @@ impl Reference {
         let split_half_frechet = frechet_distance(&split(0), &split(1));
         Ok(Reference {
             ground_m,
+            floor_rise,
             real_range,
             median_step_deg,
             parameters: ParameterStats { mean, sd },
