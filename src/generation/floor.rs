@@ -104,10 +104,8 @@ impl FloorTilt {
         if self.rise == 0.0 {
             return;
         }
+        self.level_positions(&mut pose.positions);
         let rotation = self.rotation();
-        for p in &mut pose.positions {
-            *p = self.pivot + rotation * (*p - self.pivot);
-        }
         for r in &mut pose.rotations {
             *r = rotation.matrix() * *r;
         }

@@ -234,8 +234,10 @@ fn positions(
     )
 }
 
+/// The contacts against `ground_m` and the gait cycles of a walk's joint positions.
 fn analyse(
-    (positions, headings, _): (Vec<Vec<Vector3<f64>>>, Vec<f64>, FloorTilt),
+    positions: Vec<Vec<Vector3<f64>>>,
+    headings: Vec<f64>,
     legs: &Legs,
     frame_rate_hz: f64,
     ground_m: f64,
@@ -309,8 +311,8 @@ impl Reference {
         let mut params = Vec::new();
         let mut features = Vec::new();
         let mut owner = Vec::new();
-        for (index, (walk, placed)) in walks.iter().zip(placed).enumerate() {
-            let a = analyse(placed, &legs, walk.frame_rate_hz, ground_m);
+        for (index, (walk, (positions, headings, _))) in walks.iter().zip(placed).enumerate() {
+            let a = analyse(positions, headings, &legs, walk.frame_rate_hz, ground_m);
             for &range in &a.cycles {
                 params.push(
                     parameters(
@@ -382,8 +384,10 @@ pub fn evaluate(
     let layout = MotionLayout::for_skeleton(skeleton);
     let kinematics = Kinematics::new(skeleton, &layout);
     let angles = angle_channels(skeleton);
+    let (positions, headings, _) = positions(&kinematics, &legs, walk);
     let a = analyse(
-        positions(&kinematics, &legs, walk),
+        positions,
+        headings,
         &legs,
         walk.frame_rate_hz,
         reference.ground_m,
