@@ -26,11 +26,7 @@ fn rises(subject: &str, trials: &[&str]) -> Vec<f64> {
                 level_floor: false,
                 ..walk.clone()
             };
-            let positions: Vec<_> = walk_poses(&kinematics, &legs, &flat)
-                .into_iter()
-                .map(|p| p.positions)
-                .collect();
-            FloorTilt::fit(&positions, &legs).rise()
+            FloorTilt::fit(&walk_poses(&kinematics, &legs, &flat), &legs).rise()
         })
         .collect()
 }
@@ -74,9 +70,6 @@ fn a_walk_on_the_spot_is_level() {
         frames: vec![walk.frames[0].clone(); 200],
         ..walk.clone()
     };
-    let positions: Vec<_> = walk_poses(&kinematics, &legs, &still)
-        .into_iter()
-        .map(|p| p.positions)
-        .collect();
-    assert_eq!(FloorTilt::fit(&positions, &legs), FloorTilt::LEVEL);
+    let poses = walk_poses(&kinematics, &legs, &still);
+    assert_eq!(FloorTilt::fit(&poses, &legs), FloorTilt::LEVEL);
 }

@@ -35,14 +35,14 @@ impl FloorTilt {
         rise: 0.0,
     };
 
-    /// Fits the floor under a walk's joint `positions` (metres, Y up, one row per frame): the
-    /// lowest ball or toe of each frame against its progress along the root's main horizontal
-    /// direction. Walks that travel less than [`MIN_TRAVEL_M`], or whose fit is steeper than
-    /// [`MAX_RISE`] or not finite, are level.
-    pub fn fit(positions: &[Vec<Vector3<f64>>], legs: &Legs) -> FloorTilt {
-        let roots: Vec<Vector2<f64>> = positions
+    /// Fits the floor under a walk's poses (metres, Y up, one per frame): the lowest ball or toe
+    /// of each frame against its progress along the root's main horizontal direction. Walks that
+    /// travel less than [`MIN_TRAVEL_M`], or whose fit is steeper than [`MAX_RISE`] or not
+    /// finite, are level.
+    pub fn fit(poses: &[Pose], legs: &Legs) -> FloorTilt {
+        let roots: Vec<Vector2<f64>> = poses
             .iter()
-            .filter_map(|p| p.first().map(|r| Vector2::new(r.x, r.z)))
+            .filter_map(|p| p.positions.first().map(|r| Vector2::new(r.x, r.z)))
             .collect();
         if roots.len() < 2 {
             return FloorTilt::LEVEL;
@@ -65,11 +65,11 @@ impl FloorTilt {
             legs.right.ball_joint,
             legs.right.toe_joint,
         ];
-        let lowest: Vec<(f64, f64)> = positions
+        let lowest: Vec<(f64, f64)> = poses
             .iter()
             .filter_map(|p| {
                 feet.iter()
-                    .filter_map(|&j| p.get(j))
+                    .filter_map(|&j| p.positions.get(j))
                     .min_by(|a, b| a.y.total_cmp(&b.y))
                     .map(|q| (progress(q), q.y))
             })
@@ -85,6 +85,15 @@ impl FloorTilt {
             direction,
             rise,
         }
+    }
+
+    /// Fits the floor under `poses` ([`FloorTilt::fit`]) and levels every one of them.
+    pub fn level_walk(poses: &mut [Pose], legs: &Legs) -> FloorTilt {
+        let tilt = FloorTilt::fit(poses, legs);
+        for pose in poses {
+            tilt.level(pose);
+        }
+        tilt
     }
 
     /// Rise of the floor in metres per metre of travel.

@@ -219,11 +219,7 @@ impl GaitStyle {
                 .iter_frames()
                 .map(|f| kin.pose(f, motion.angle_unit))
                 .collect();
-            let raw_positions: Vec<_> = poses.iter().map(|p| p.positions.clone()).collect();
-            let floor = FloorTilt::fit(&raw_positions, &legs);
-            for pose in &mut poses {
-                floor.level(pose);
-            }
+            FloorTilt::level_walk(&mut poses, &legs);
             for p in &poses {
                 toes.push(p.positions[legs.left.toe_joint].y);
                 toes.push(p.positions[legs.right.toe_joint].y);

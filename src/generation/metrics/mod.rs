@@ -201,11 +201,7 @@ fn levelled_poses(
     if !walk.level_floor {
         return (poses, FloorTilt::LEVEL);
     }
-    let raw: Vec<Vec<Vector3<f64>>> = poses.iter().map(|p| p.positions.clone()).collect();
-    let tilt = FloorTilt::fit(&raw, legs);
-    for pose in &mut poses {
-        tilt.level(pose);
-    }
+    let tilt = FloorTilt::level_walk(&mut poses, legs);
     (poses, tilt)
 }
 
