@@ -3,7 +3,7 @@
 //! A diagonal (or spherical) model's normalisation, joint weights and log-Jacobian fold into
 //! per-state means, half-precisions and constants on the raw joint-angle scale, so the emission
 //! log density of a raw frame `x` in state `k` is `c_k − Σ_d h_kd (x_d − m_kd)²`. Stored as one
-//! `f32` slab, with the value each channel is scored at when frozen in a probe (about 2.2 kB in
+//! `f32` slab that ends with the value each channel is scored at when frozen in a probe (2.2 kB in
 //! memory for 4 states × 56 channels, a sixth of the full model), it scores a walk to within about
 //! 1e-4 of the exact normalised score where a model fits (the error grows to about 0.5 % of the
 //! score for a model that fits terribly); the exact `f64` model re-scores whatever is shown or
@@ -36,12 +36,12 @@ pub struct CompactModel {
     /// The model's Z-norm statistics (mean, sd), when it has them.
     cohort: Option<(f64, f64)>,
     /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
-    /// start (states) | transitions (states × states, row = from)`.
+    /// start (states) | transitions (states × states, row = from) | frozen_at (dims)`: one
+    /// allocation, read front to back. `frozen_at` is, per channel, the raw value a channel
+    /// frozen in the probe is scored at, as [`SubjectModel::thaw`] does: the model's mean pose
+    /// where it saw the channel move, NaN where the probe's own value is kept; absent for bytes
+    /// written before (frozen channels keep theirs).
     slab: Box<[f32]>,
-    /// Per channel, the raw value a channel frozen in the probe is scored at, as
-    /// [`SubjectModel::thaw`] does: the model's mean pose where it saw the channel move, NaN where
-    /// the probe's own value is kept. Empty for bytes written before (frozen channels keep theirs).
-    frozen_at: Box<[f32]>,
     /// The compact form of the model of segment directions kept beside a joint-angle model, which
     /// screens walks of other rigs.
     cross_rig: Option<Box<CompactModel>>,
@@ -56,8 +56,7 @@ impl PartialEq for CompactModel {
             && self.dims == other.dims
             && self.reference == other.reference
             && self.cohort == other.cohort
-            && self.slab == other.slab
-            && bits(&self.frozen_at) == bits(&other.frozen_at)
+            && bits(&self.slab) == bits(&other.slab)
             && self.cross_rig == other.cross_rig
     }
 }
@@ -165,15 +164,14 @@ impl CompactModel {
         if slab.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        let frozen_at = (0..dims)
-            .map(|d| {
-                if model.moves(d) {
-                    centre[d] as f32
-                } else {
-                    f32::NAN
-                }
-            })
-            .collect();
+        slab.reserve_exact(dims);
+        slab.extend((0..dims).map(|d| {
+            if model.moves(d) {
+                centre[d] as f32
+            } else {
+                f32::NAN
+            }
+        }));
         Some(CompactModel {
             layout,
             states,
@@ -181,7 +179,6 @@ impl CompactModel {
             reference: model.calibration.reference,
             cohort: model.cohort.as_ref().map(|c| (c.mean, c.sd)),
             slab: slab.into_boxed_slice(),
-            frozen_at,
             cross_rig: None,
         })
     }
@@ -245,7 +242,14 @@ impl CompactModel {
 
     /// Transition probabilities, row = from.
     pub(super) fn transitions(&self) -> &[f32] {
-        &self.slab[2 * self.states * self.dims + 2 * self.states..]
+        let at = 2 * self.states * self.dims + 2 * self.states;
+        &self.slab[at..at + self.states * self.states]
+    }
+
+    /// Per channel, where the channel is scored when frozen in the probe (NaN: at the probe's
+    /// value); empty for bytes written before.
+    fn frozen_at(&self) -> &[f32] {
+        &self.slab[Self::slab_len(self.states, self.dims)..]
     }
 
     /// The per-state constants with the probe's frozen channels (channel, value) scored where
@@ -257,7 +261,7 @@ impl CompactModel {
         out[..self.states].copy_from_slice(self.constants());
         let (means, halves) = (self.means(), self.half_precisions());
         for &(d, x) in frozen {
-            let Some(&at) = self.frozen_at.get(d) else {
+            let Some(&at) = self.frozen_at().get(d) else {
                 continue;
             };
             if at.is_nan() {
@@ -275,10 +279,24 @@ impl CompactModel {
         out
     }
 
+    /// Asks the CPU to start loading what scoring this model reads (its slab), so that a kernel can fetch the next model while it scores this one.
+    #[inline(always)]
+    pub(super) fn prefetch(&self) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            const LINE: usize = 64 / std::mem::size_of::<f32>();
+            for at in (0..self.slab.len()).step_by(LINE) {
+                // SAFETY: a prefetch only hints; `at` is inside the slab.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(self.slab.as_ptr().add(at).cast()) };
+            }
+        }
+    }
+
     /// Bytes in memory, slab and header (the cross-rig form's included).
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
-            + (self.slab.len() + self.frozen_at.len()) * 4
+            + self.slab.len() * 4
             + self.cross_rig.as_ref().map_or(0, |c| c.memory_bytes())
     }
 
@@ -298,15 +316,14 @@ impl CompactModel {
         out.extend_from_slice(&sd.to_le_bytes());
         out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
         out.extend_from_slice(&layout);
-        for value in self.slab.iter() {
-            out.extend_from_slice(&value.to_le_bytes());
-        }
-        let frozen_at: Box<[f32]> = if self.frozen_at.len() == self.dims {
-            self.frozen_at.clone()
+        let (own, frozen_at) = self.slab.split_at(Self::slab_len(self.states, self.dims));
+        let unknown = vec![f32::NAN; self.dims];
+        let frozen_at = if frozen_at.len() == self.dims {
+            frozen_at
         } else {
-            vec![f32::NAN; self.dims].into()
+            &unknown
         };
-        for value in frozen_at.iter() {
+        for value in own.iter().chain(frozen_at) {
             out.extend_from_slice(&value.to_le_bytes());
         }
         let cross_rig = self
@@ -437,10 +454,10 @@ impl CompactModel {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect()
         };
-        let slab = floats(&body[..slab_bytes]);
-        let frozen_at = floats(&body[slab_bytes..]);
+        let slab = floats(body);
+        let (own, frozen_at) = slab.split_at(slab_bytes / 4);
         if !reference.is_finite()
-            || slab.iter().any(|v| !v.is_finite())
+            || own.iter().any(|v| !v.is_finite())
             || frozen_at.iter().any(|v| v.is_infinite())
         {
             return Err(fail("non-finite value"));
@@ -452,7 +469,6 @@ impl CompactModel {
             reference,
             cohort,
             slab,
-            frozen_at,
             cross_rig: None,
         };
         Ok((own, beside))

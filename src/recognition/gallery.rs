@@ -10,7 +10,7 @@ use super::identify::{Candidate, Identification, IdentifyOptions, decide, rank};
 use super::normalisation::{
     RawScore, ScoreNormalisation, T_NORM_COHORT, normalise, shipped_ubms, ubm_ratio, z_norm,
 };
-use super::prescreen::{PrescreenPolicy, SampledProbe, prescreen_medians};
+use super::prescreen::{PrescreenPolicy, SampledProbe, prescreen_with};
 use super::quality::Quality;
 use super::screen::{Probe, screen_scores};
 use crate::features::{FeatureLayout, extract_features, walk_features};
@@ -219,7 +219,11 @@ type Groups<'a> = Vec<(&'a FeatureLayout, Vec<(usize, &'a CompactModel)>)>;
 
 /// Adds `compact` (scoring for entry `index`) to the group of its layout.
 fn join<'a>(groups: &mut Groups<'a>, compact: &'a CompactModel, index: usize) {
-    merge(groups, compact.layout(), vec![(index, compact)]);
+    let layout = &**compact.layout();
+    match groups.iter_mut().find(|(l, _)| same_layout(l, layout)) {
+        Some((_, own)) => own.push((index, compact)),
+        None => groups.push((layout, vec![(index, compact)])),
+    }
 }
 
 /// Adds `members` to the group of `layout` (a new one if there is none).
@@ -228,13 +232,15 @@ fn merge<'a>(
     layout: &'a FeatureLayout,
     members: Vec<(usize, &'a CompactModel)>,
 ) {
-    match groups
-        .iter_mut()
-        .find(|(l, _)| std::ptr::eq(*l, layout) || **l == *layout)
-    {
+    match groups.iter_mut().find(|(l, _)| same_layout(l, layout)) {
         Some((_, own)) => own.extend(members),
         None => groups.push((layout, members)),
     }
+}
+
+/// Whether two layouts are one (shared layouts compare by address first).
+fn same_layout(a: &FeatureLayout, b: &FeatureLayout) -> bool {
+    std::ptr::eq(a, b) || a == b
 }
 
 /// The `keep` best of `members` (with their compact models) by the prescreen, plus those it
@@ -246,15 +252,15 @@ fn prescreened<'m>(
     keep: usize,
     normalisation: ScoreNormalisation,
 ) -> (Vec<usize>, Vec<&'m CompactModel>) {
-    let medians = prescreen_medians(compact, probe);
-    let mut scored: Vec<(f64, usize)> = Vec::with_capacity(medians.len());
+    let keys = prescreen_with(compact, probe, |model, median| {
+        let reference = (f64::from(median) - model.reference()) / model.dims() as f64;
+        screening_key(model, reference, normalisation)
+    });
+    let mut scored: Vec<(f64, usize)> = Vec::with_capacity(keys.len());
     let mut unscored = Vec::new();
-    for (at, (model, median)) in compact.iter().zip(medians).enumerate() {
-        match median {
-            Some(median) => {
-                let reference = (f64::from(median) - model.reference()) / model.dims() as f64;
-                scored.push((screening_key(model, reference, normalisation), at));
-            }
+    for (at, key) in keys.into_iter().enumerate() {
+        match key {
+            Some(key) => scored.push((key, at)),
             None => unscored.push(at),
         }
     }
