@@ -18,7 +18,7 @@ use rayon::prelude::*;
 /// Probe frames a prescreen scores.
 pub const SAMPLED_FRAMES: usize = 32;
 
-/// Frames handled together by the kernel (two 8-lane registers per state).
+/// Frames the portable kernel handles together, for every state at once.
 const FRAMES_PER_BLOCK: usize = 16;
 
 /// Models prescreened per parallel task.
