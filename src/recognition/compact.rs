@@ -279,7 +279,8 @@ impl CompactModel {
         out
     }
 
-    /// Asks the CPU to start loading what scoring this model reads (its slab), so that a kernel can fetch the next model while it scores this one.
+    /// Asks the CPU to start loading what scoring this model reads (its slab), so that a kernel
+    /// can fetch the next model while it scores this one.
     #[inline(always)]
     pub(super) fn prefetch(&self) {
         #[cfg(target_arch = "x86_64")]
@@ -317,10 +318,11 @@ impl CompactModel {
         out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
         out.extend_from_slice(&layout);
         let (own, frozen_at) = self.slab.split_at(Self::slab_len(self.states, self.dims));
-        let unknown = vec![f32::NAN; self.dims];
+        let unknown;
         let frozen_at = if frozen_at.len() == self.dims {
             frozen_at
         } else {
+            unknown = vec![f32::NAN; self.dims];
             &unknown
         };
         for value in own.iter().chain(frozen_at) {
