@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # A gallery of N real-sized subjects over HTTP: import rate, size on disk, start-up time to
-# /health/ready from a cold file and resident memory.
+# /health/ready from a cold file and resident memory; then identify over HTTP on it
+# (`scripts/gallery_identify.sh`).
 #
 #   scripts/gallery_import.sh N [BUNDLES_PER_REQUEST]      (default 10000 and 5000)
 #
@@ -91,3 +92,5 @@ printf '| %d | %.1f s | %.0f/s | %.2f GiB | %.1f KB | %.2f s | %.2f s | %d MiB |
     "$(echo "$N / $IMPORT_S" | bc -l)" "$(echo "$DB_BYTES / 1073741824" | bc -l)" \
     "$(echo "$DB_BYTES / $N / 1000" | bc -l)" "$COLD_S" "$WARM_S" "$COLD_RSS"
 echo "ready answered: $MODELS"
+echo
+"$ROOT/scripts/gallery_identify.sh" "$DATA"

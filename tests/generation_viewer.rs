@@ -4,7 +4,8 @@
 //! per-frame steps within 1.2x the real maximum, skating within 1.5x real, no deeper penetration
 //! than real, and a two-sample test that cannot tell them from real walks much better than chance
 //! (at most 0.65).
-//! The cleanup never moves the root and never makes a foot faster than the uncleaned walk's.
+//! The cleanup never moves the root and never makes a foot faster than the uncleaned walk's, and
+//! leaves planted feet wandering about as far as the subject's real ones (not held still).
 
 mod common;
 
@@ -12,7 +13,7 @@ use gaitkeeper::generation::metrics::{
     Reference, ViewerComparison, WalkFrames, WalkMetrics, evaluate, nearest_neighbour_accuracy,
     position_windows, walk_poses,
 };
-use gaitkeeper::generation::{GenerateOptions, Legs, Method, generate};
+use gaitkeeper::generation::{GenerateOptions, Legs, Method, generate, stance_drift};
 use gaitkeeper::mocap::{Kinematics, MotionLayout, Segment};
 use gaitkeeper::model::TrainConfig;
 
@@ -131,6 +132,25 @@ fn assert_viewer_bounds(subject: &str) {
             "subject {subject}: cleaned peak {cleaned} vs uncleaned {uncleaned}, real {real_peak}"
         );
     }
+    // Planted feet wander as far as real ones: held still, generated walks were told from real
+    // ones by their legs.
+    let kinematics = Kinematics::new(&j.skeleton, &layout);
+    let legs = Legs::find(&j.skeleton).unwrap();
+    let drift = |walks: &[WalkFrames]| {
+        let positions: Vec<_> = walks
+            .iter()
+            .map(|w| {
+                let poses = walk_poses(&kinematics, &legs, w);
+                (legs, poses.into_iter().map(|p| p.positions).collect())
+            })
+            .collect();
+        stance_drift(&positions, j.reference.ground_m, j.real[0].frame_rate_hz).unwrap()
+    };
+    let (ours, real) = (drift(&j.cleaned), drift(&j.real));
+    assert!(
+        (0.6 * real..=1.5 * real).contains(&ours),
+        "subject {subject}: stance drift {ours} m against {real} m real"
+    );
     assert!(j.real.len() >= 7);
 }
 
@@ -152,4 +172,24 @@ fn subject_16_walks_within_the_viewer_bounds() {
 #[test]
 fn subject_39_walks_within_the_viewer_bounds() {
     assert_viewer_bounds("39");
+}
+
+#[test]
+fn a_model_with_an_implausible_stance_drift_is_refused() {
+    let config = TrainConfig {
+        restarts: 1,
+        ..TrainConfig::default()
+    };
+    let mut model = common::train("07", &["01", "02", "03"], &config);
+    let learnt = model.style.as_ref().and_then(|s| s.stance_drift_m);
+    assert!(
+        learnt.is_some_and(|d| (0.01..0.1).contains(&d)),
+        "{learnt:?}"
+    );
+    model.validate().expect("as trained");
+    for bad in [f64::NAN, -0.01, 5.0] {
+        model.style.as_mut().unwrap().stance_drift_m = Some(bad);
+        let refused = model.validate().expect_err("implausible drift");
+        assert!(refused.to_string().contains("stance_drift_m"), "{refused}");
+    }
 }

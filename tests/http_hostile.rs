@@ -322,6 +322,7 @@ async fn generated_bundles_never_break_scoring_or_generation() {
                 "/hmm/covariances",
                 "/style/paper_root",
                 "/style/ground_m",
+                "/style/stance_drift_m",
                 "/style/jitter",
                 "/training/frames",
                 "/config",

@@ -1,7 +1,8 @@
-//! Footskate cleanup: hold each stance foot where it stands with leg IK, leaving the root alone.
+//! Footskate cleanup: keep stance feet about where they stand with leg IK, the root left alone.
 //!
 //! Stance phases come from [`super::plants`] (height and speed with hysteresis, confirmed by the
-//! gait phase). During a stance the ball of the foot is held at the stance's mean position; in
+//! gait phase). During a stance the ball of the foot is kept within the subject's stance drift
+//! (how far a planted foot wanders in its real walks) of the stance's mean position; in
 //! every frame a foot whose ball or toe tip is below the ground is lifted out of it (with a short
 //! fade); before and after, the correction fades out with a smoothstep over a
 //! ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
@@ -35,6 +36,27 @@ const LIFT_TOLERANCE_M: f64 = 0.002;
 /// Largest slope of the smoothstep `3x² − 2x³` on `[0, 1]`.
 const SMOOTHSTEP_SLOPE: f64 = 1.5;
 
+/// Where the subject's feet stand: the ground's height and how far a planted foot wanders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footing {
+    /// Height of the ground (m).
+    pub ground_m: f64,
+    /// How far the ball of a planted foot may stray from its stance's mean position before it
+    /// is held (m; 0 holds it still).
+    pub stance_drift_m: f64,
+}
+
+/// The horizontal correction that brings `ball` back within `radius` of `mean` (none inside it).
+fn back_within(mean: &Vector3<f64>, ball: &Vector3<f64>, radius: f64) -> (f64, f64) {
+    let (dx, dz) = (mean.x - ball.x, mean.z - ball.z);
+    let distance = dx.hypot(dz);
+    if distance <= radius {
+        return (0.0, 0.0);
+    }
+    let keep = 1.0 - radius / distance;
+    (dx * keep, dz * keep)
+}
+
 /// Smoothstep weight `b` frames into a fade of `length` frames (1 next to the stance, 0 after).
 fn fade(b: usize, length: usize) -> f64 {
     let x = 1.0 - b as f64 / (length + 1) as f64;
@@ -58,10 +80,11 @@ fn targets(
     positions: &[Vec<Vector3<f64>>],
     leg: Leg,
     stances: &[Range<usize>],
-    ground_m: f64,
+    footing: &Footing,
     frame_rate_hz: f64,
     gentle_lift: bool,
 ) -> Vec<Option<Vector3<f64>>> {
+    let ground_m = footing.ground_m;
     let n = positions.len();
     let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
     let ball = |f: usize| positions[f][leg.ball_joint];
@@ -71,8 +94,8 @@ fn targets(
         let count = stance.len() as f64;
         let mean = stance.clone().map(ball).sum::<Vector3<f64>>() / count;
         let offset_at = |f: usize| {
-            let b = ball(f);
-            Vector3::new(mean.x - b.x, depth(f), mean.z - b.z)
+            let (x, z) = back_within(&mean, &ball(f), footing.stance_drift_m);
+            Vector3::new(x, depth(f), z)
         };
         for f in stance.clone() {
             target[f] = Some(offset_at(f));
@@ -128,18 +151,20 @@ fn targets(
 
 /// Holds stance feet in place, in place on `frames` (canonical layout, degrees): finds each
 /// foot's stance phases (`phase` is the cumulative gait phase per frame, if known), solves leg IK
-/// towards the held positions, smooths the angle corrections and keeps the legs inside `ranges`.
+/// towards the held positions (within `footing`'s stance drift of each stance's mean), smooths
+/// the angle corrections and keeps the legs inside `ranges`.
 /// The smoothing and the joint ranges can leave a foot short of the ground's surface, so up to
 /// `LIFT_PASSES` (8) more passes lift what is still below it. The root channels are not touched.
 pub fn clean_footskate(
     skeleton: &Skeleton,
     layout: &MotionLayout,
-    ground_m: f64,
+    footing: &Footing,
     ranges: &JointRanges,
     frame_rate_hz: f64,
     phase: Option<&[f64]>,
     frames: &mut [Vec<f64>],
 ) -> Result<(), GenerationError> {
+    let ground_m = footing.ground_m;
     let legs = Legs::find(skeleton)?;
     let kinematics = Kinematics::new(skeleton, layout);
     for pass in 0..=LIFT_PASSES {
@@ -178,7 +203,7 @@ pub fn clean_footskate(
             } else {
                 Vec::new()
             };
-            for (f, slot) in targets(&positions, leg, &stances, ground_m, frame_rate_hz, pass > 0)
+            for (f, slot) in targets(&positions, leg, &stances, footing, frame_rate_hz, pass > 0)
                 .iter()
                 .enumerate()
             {
@@ -209,6 +234,20 @@ pub fn clean_footskate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ball_within_the_drift_is_left_alone_and_one_beyond_it_brought_back_to_it() {
+        let mean = Vector3::new(1.0, 0.0, 2.0);
+        assert_eq!(
+            back_within(&mean, &Vector3::new(1.02, 0.5, 2.0), 0.03),
+            (0.0, 0.0)
+        );
+        let ball = Vector3::new(1.0, 0.0, 2.1);
+        let (x, z) = back_within(&mean, &ball, 0.03);
+        assert!(x.abs() < 1e-12 && (z + 0.07).abs() < 1e-12, "{x} {z}");
+        let (x, z) = back_within(&mean, &ball, 0.0);
+        assert!(x.abs() < 1e-12 && (z + 0.1).abs() < 1e-12, "{x} {z}");
+    }
 
     #[test]
     fn a_fade_adds_at_most_the_allowed_speed() {

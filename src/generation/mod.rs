@@ -30,7 +30,7 @@ pub use durations::DurationModel;
 pub use encode::{WalkEncoding, write_walk};
 pub use error::GenerationError;
 pub use floor::{FloorTilt, MAX_RISE, MIN_TRAVEL_M};
-pub use footskate::clean_footskate;
+pub use footskate::{Footing, clean_footskate};
 pub use generate::{
     DEFAULT_MAX_FRAMES, GenerateOptions, GeneratedWalk, GenerationInput, Method, generate,
 };
@@ -39,6 +39,7 @@ pub use joint_range::{JointRanges, soft_clamp};
 pub use paper::feature_indices;
 pub use phase::{FourierSeries, monotone_phase};
 pub use picture::{FigureRow, stick_figures_svg};
+pub use plants::{stance_drift, stance_phases};
 pub use root::heading;
 pub use style::{GaitStyle, PaperRoot, ROOT_CHANNELS, StyleWalk, paper_state_frames, state_order};
 pub use style_bounds::{MAX_STATE_FRAMES, MAX_STATE_SECONDS};

@@ -7,9 +7,12 @@
 //! swinging forward (early swing) is never taken for a plant. When every frame's gait phase is
 //! known, a frame is kept only if the foot is in stance at that phase in most cycles of the clip:
 //! a stance is a property of the phase, not of one cycle's accident.
+//!
+//! A real planted foot is not still: its ball wanders a few centimetres while the foot rolls
+//! from heel to toe. [`stance_drift`] measures how far, so the cleanup can leave that much alone.
 
-use super::body::Leg;
-use super::metrics::horizontal_speed;
+use super::body::{Leg, Legs};
+use super::metrics::{horizontal_speed, quantile};
 use nalgebra::Vector3;
 use std::ops::Range;
 
@@ -97,6 +100,37 @@ pub fn stance_phases(
         }
     }
     out
+}
+
+/// Largest horizontal distance (m) of the ball of `leg` from its mean position over `stance`.
+pub fn ball_drift(positions: &[Vec<Vector3<f64>>], leg: Leg, stance: &Range<usize>) -> f64 {
+    let ball = |f: usize| positions[f][leg.ball_joint];
+    let mean = stance.clone().map(ball).sum::<Vector3<f64>>() / stance.len().max(1) as f64;
+    stance
+        .clone()
+        .map(|f| (ball(f).x - mean.x).hypot(ball(f).z - mean.z))
+        .fold(0.0, f64::max)
+}
+
+/// How far a planted foot wanders in captured walks: the median [`ball_drift`] over every stance
+/// of both feet in `walks` (each walk's legs and joint positions per frame, levelled onto the
+/// ground at `ground_m`); `None` without a stance.
+pub fn stance_drift(
+    walks: &[(Legs, Vec<Vec<Vector3<f64>>>)],
+    ground_m: f64,
+    frame_rate_hz: f64,
+) -> Option<f64> {
+    let drifts: Vec<f64> = walks
+        .iter()
+        .flat_map(|(legs, positions)| {
+            legs.both().into_iter().flat_map(move |leg| {
+                stance_phases(positions, leg, ground_m, frame_rate_hz, None)
+                    .into_iter()
+                    .map(move |stance| ball_drift(positions, leg, &stance))
+            })
+        })
+        .collect();
+    (!drifts.is_empty()).then(|| quantile(&drifts, 0.5))
 }
 
 #[cfg(test)]

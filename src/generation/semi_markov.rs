@@ -23,7 +23,7 @@
 
 use super::body::{Leg, Legs};
 use super::error::GenerationError;
-use super::footskate::clean_footskate;
+use super::footskate::{Footing, clean_footskate};
 use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
 use super::jitter::{Jitter, JitterPath};
 use super::joint_range::JointRanges;
@@ -298,7 +298,10 @@ pub fn generate(
         clean_footskate(
             input.skeleton,
             &layout,
-            style.ground_m,
+            &Footing {
+                ground_m: style.ground_m,
+                stance_drift_m: style.stance_drift_m.unwrap_or(0.0),
+            },
             &ranges,
             style.frame_rate_hz,
             Some(&extended_phase),

@@ -14,6 +14,7 @@ use super::floor::FloorTilt;
 use super::jitter::{Jitter, JitterEstimate};
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
+use super::plants::stance_drift;
 use super::root::{heading, tilt};
 use super::style_bounds::MAX_CYCLE_DEVIATIONS;
 use crate::features::{FeatureLayout, Normalisation};
@@ -84,6 +85,11 @@ pub struct GaitStyle {
     pub limit_shares: Vec<(f64, f64)>,
     /// Ground height under the training walks: 5th percentile of toe-tip height (m).
     pub ground_m: f64,
+    /// How far a planted foot wanders in the training walks (m, [`super::plants::stance_drift`]):
+    /// the footskate cleanup leaves a stance foot this free. Absent in models from before it was
+    /// learnt, whose stance feet are held still.
+    #[serde(default)]
+    pub stance_drift_m: Option<f64>,
     /// The paper's root re-insertion data.
     pub paper_root: PaperRoot,
     /// Frames per second of the training walks.
@@ -193,6 +199,7 @@ impl GaitStyle {
             .collect();
         let shares: Vec<f64> = order.iter().map(|&s| durations[s].log_mean.exp()).collect();
         let mut toes = Vec::new();
+        let mut levelled = Vec::new();
         let mut cycle_base = 0i64;
         for (&(skeleton, motion, raw), runs) in walks.iter().zip(&walk_runs) {
             // Anchors at the start of every run after the first.
@@ -224,6 +231,7 @@ impl GaitStyle {
                 toes.push(p.positions[legs.left.toe_joint].y);
                 toes.push(p.positions[legs.right.toe_joint].y);
             }
+            levelled.push((legs, poses.iter().map(|p| p.positions.clone()).collect()));
             let mut psi = Vec::with_capacity(poses.len());
             for p in &poses {
                 let raw_psi = heading(&p.rotations[0]);
@@ -289,6 +297,8 @@ impl GaitStyle {
         } else {
             None
         };
+        let ground_m = quantile(&toes, 0.05);
+        let stance_drift_m = stance_drift(&levelled, ground_m, first_motion.frame_rate_hz);
         Ok(GaitStyle {
             state_order: order,
             durations,
@@ -299,7 +309,8 @@ impl GaitStyle {
             jitter,
             angle_range,
             limit_shares,
-            ground_m: quantile(&toes, 0.05),
+            ground_m,
+            stance_drift_m,
             paper_root,
             frame_rate_hz: first_motion.frame_rate_hz,
         })

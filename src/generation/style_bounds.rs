@@ -21,6 +21,8 @@ pub const MAX_CYCLE_DEVIATIONS: usize = 256;
 const MAX_ABS_ANGLE_DEG: f64 = 1e4;
 /// Largest root height, travel or turn coefficient (m or rad per cycle).
 const MAX_ABS_ROOT: f64 = 100.0;
+/// Largest stance drift (m): a foot that wanders further is no plant.
+const MAX_STANCE_DRIFT_M: f64 = 1.0;
 /// Largest root channel value of the paper's root (ASF length units or degrees).
 const MAX_ABS_PAPER_ROOT: f64 = 1e6;
 /// Largest per-frame root step of the paper's root.
@@ -271,6 +273,9 @@ impl GaitStyle {
             within(&field, above, 0.0, 1.0 - below + 1e-9)?;
         }
         within("ground_m", self.ground_m, -MAX_ABS_ROOT, MAX_ABS_ROOT)?;
+        if let Some(drift) = self.stance_drift_m {
+            within("stance_drift_m", drift, 0.0, MAX_STANCE_DRIFT_M)?;
+        }
         let paper = &self.paper_root;
         if paper.start.len() > MAX_ROOT_DOFS
             || paper.per_frame.len() != paper.start.len()
