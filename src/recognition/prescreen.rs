@@ -325,6 +325,8 @@ fn lower_median<const N: usize>(values: &[f32; N]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn the_default_policy_keeps_one_in_128_within_bounds() {
@@ -358,13 +360,8 @@ mod tests {
 
     #[test]
     fn the_kernels_agree_with_a_double_precision_sum() {
-        let mut seed = 0x2545_f491_u32;
-        let mut uniform = |low: f32, high: f32| {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            low + (high - low) * (seed % 100_000) as f32 / 100_000.0
-        };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut uniform = |low: f32, high: f32| rng.random_range(low..high);
         let dims = 56;
         let means: Vec<f32> = (0..4 * dims).map(|_| uniform(-90.0, 90.0)).collect();
         let halves: Vec<f32> = (0..4 * dims).map(|_| uniform(1e-3, 0.05)).collect();
@@ -410,21 +407,17 @@ mod tests {
 
     #[test]
     fn the_lower_median_is_that_of_a_sort() {
-        let mut rng = 0x9e37_79b9_u32;
-        let mut next = || {
-            rng ^= rng << 13;
-            rng ^= rng >> 17;
-            rng ^= rng << 5;
-            rng
-        };
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
         for round in 0..500 {
-            let values: [f32; SAMPLED_FRAMES] = std::array::from_fn(|_| match next() % 9 {
-                0 => f32::NEG_INFINITY,
-                1 if round % 7 == 0 => f32::NAN,
-                2 => -0.0,
-                3 => 0.0,
-                _ => (next() % 2000) as f32 / 10.0 - 100.0,
-            });
+            let values: [f32; SAMPLED_FRAMES] =
+                std::array::from_fn(|_| match rng.random_range(0..9) {
+                    0 => f32::NEG_INFINITY,
+                    1 if round % 7 == 0 => f32::NAN,
+                    2 => -0.0,
+                    3 => 0.0,
+                    // Tenths, so that values repeat and ties are tested.
+                    _ => rng.random_range(-1000..1000) as f32 / 10.0,
+                });
             let mut sorted = values;
             sorted.sort_by(f32::total_cmp);
             let median = lower_median(&values);
