@@ -28,13 +28,15 @@ const TINY: f64 = 1e-300;
 /// State weights relative to the frame's best are at least `exp(EXP_FLOOR)`.
 const EXP_FLOOR: f64 = -690.0;
 
-/// A probe walk's raw features for screening: channel-major `f32`, frames padded to a multiple
-/// of `FRAMES_PER_BLOCK` (16); optionally what each frame is measured against.
+/// A probe walk's raw features for screening: `f32`, frames padded to a multiple of
+/// `FRAMES_PER_BLOCK` (16) and stored block by block, each block channel-major, so that the
+/// emission kernel reads the probe front to back; optionally what each frame is measured against.
 #[derive(Debug, Clone)]
 pub struct Probe {
     frames: usize,
     padded: usize,
     dims: usize,
+    /// `[(block · dims + d) · FRAMES_PER_BLOCK + f]` for frame `block · FRAMES_PER_BLOCK + f`.
     data: Vec<f32>,
     /// The background model's log-likelihood of each frame, or empty.
     background: Vec<f64>,
@@ -48,9 +50,10 @@ impl Probe {
         let (frames, dims) = raw.shape();
         let padded = frames.div_ceil(FRAMES_PER_BLOCK) * FRAMES_PER_BLOCK;
         let mut data = vec![0.0f32; dims * padded];
-        for d in 0..dims {
-            for t in 0..frames {
-                data[d * padded + t] = raw[(t, d)] as f32;
+        for t in 0..frames {
+            let (block, f) = (t / FRAMES_PER_BLOCK, t % FRAMES_PER_BLOCK);
+            for d in 0..dims {
+                data[(block * dims + d) * FRAMES_PER_BLOCK + f] = raw[(t, d)] as f32;
             }
         }
         Probe {
@@ -59,7 +62,7 @@ impl Probe {
             dims,
             frozen: frozen_channels(raw)
                 .into_iter()
-                .map(|d| (d, data[d * padded]))
+                .map(|d| (d, raw[(0, d)] as f32))
                 .collect(),
             data,
             background: Vec::new(),
@@ -97,20 +100,29 @@ pub struct Screened {
 
 /// Working memory of one screening task, for [`MODELS_PER_GROUP`] models at a time.
 struct Scratch {
+    /// `√h_kd` of one model, `[k · dims + d]`.
+    scales: Vec<f32>,
+    /// `√h_kd · m_kd` of one model, `[k · dims + d]`.
+    scaled_means: Vec<f32>,
     /// `e_kt` of one model, state-major: `[k · padded + t]`.
     model_emissions: Vec<f32>,
     /// `e_kt` of the group's models, frame-major: `[(t · K + k) · MODELS_PER_GROUP + lane]`.
     log_emissions: Vec<f32>,
-    /// Per-frame conditional log-likelihoods per model of the group.
+    /// Per-frame conditional log-likelihoods of the group's models: `[t · MODELS_PER_GROUP + lane]`.
     conditionals: Vec<f64>,
+    /// One model's per-frame ratios, whose median is taken.
+    ratios: Vec<f64>,
 }
 
 impl Scratch {
-    fn new(padded: usize) -> Scratch {
+    fn new(padded: usize, dims: usize) -> Scratch {
         Scratch {
+            scales: vec![0.0; MAX_COMPACT_STATES * dims],
+            scaled_means: vec![0.0; MAX_COMPACT_STATES * dims],
             model_emissions: vec![0.0; MAX_COMPACT_STATES * padded],
             log_emissions: vec![0.0; MODELS_PER_GROUP * MAX_COMPACT_STATES * padded],
             conditionals: vec![0.0; MODELS_PER_GROUP * padded],
+            ratios: vec![0.0; padded],
         }
     }
 }
@@ -122,7 +134,7 @@ pub fn screen_scores(models: &[&CompactModel], probe: &Probe) -> Vec<Option<f64>
     out.par_chunks_mut(CHUNK)
         .zip(models.par_chunks(CHUNK))
         .for_each(|(scores, chunk)| {
-            let mut scratch = Scratch::new(probe.padded);
+            let mut scratch = Scratch::new(probe.padded, probe.dims);
             score_chunk(chunk, probe, &mut scratch, scores);
         });
     out
@@ -285,7 +297,7 @@ fn group_scores<const K: usize, const FMA: bool>(
 ) -> [Option<f64>; MODELS_PER_GROUP] {
     let padded = probe.padded;
     for (lane, model) in group.iter().enumerate() {
-        emissions::<K, FMA>(model, probe, &mut scratch.model_emissions);
+        emissions::<K, FMA>(model, probe, scratch);
         for k in 0..K {
             let row = &scratch.model_emissions[k * padded..(k + 1) * padded];
             for (t, &value) in row.iter().enumerate() {
@@ -296,13 +308,16 @@ fn group_scores<const K: usize, const FMA: bool>(
     forward::<K, FMA>(group, probe, scratch);
     let mut scores = [None; MODELS_PER_GROUP];
     for (g, score) in scores.iter_mut().enumerate() {
-        let at = g * probe.padded;
-        let conditionals = &mut scratch.conditionals[at..at + probe.frames];
-        for (c, u) in conditionals.iter_mut().zip(&probe.background) {
-            *c -= u;
+        let ratios = &mut scratch.ratios[..probe.frames];
+        let by_frame = scratch.conditionals.chunks_exact(MODELS_PER_GROUP);
+        for (r, c) in ratios.iter_mut().zip(by_frame) {
+            *r = c[g];
+        }
+        for (r, u) in ratios.iter_mut().zip(&probe.background) {
+            *r -= u;
         }
         let middle = (probe.frames - 1) / 2;
-        let (_, median, _) = conditionals.select_nth_unstable_by(middle, f64::total_cmp);
+        let (_, median, _) = ratios.select_nth_unstable_by(middle, f64::total_cmp);
         if median.is_finite() {
             *score = Some((*median - group[g].reference()) / group[g].dims() as f64);
         }
@@ -310,28 +325,41 @@ fn group_scores<const K: usize, const FMA: bool>(
     scores
 }
 
-/// Emission log densities `c_k − Σ_d h_kd (x_dt − m_kd)²` of one model (`out[k · padded + t]`).
+/// Emission log densities `c_k − Σ_d (s_kd x_dt − s_kd m_kd)²` with `s_kd = √h_kd`, i.e.
+/// `c_k − Σ_d h_kd (x_dt − m_kd)²`, of one model (`scratch.model_emissions[k · padded + t]`):
+/// two fused operations per channel, state and frame.
 #[inline(always)]
 fn emissions<const K: usize, const FMA: bool>(
     model: &CompactModel,
     probe: &Probe,
-    out: &mut [f32],
+    scratch: &mut Scratch,
 ) {
     let (dims, padded) = (probe.dims, probe.padded);
     let (means, halves) = (model.means(), model.half_precisions());
+    let scales = &mut scratch.scales[..K * dims];
+    let scaled_means = &mut scratch.scaled_means[..K * dims];
+    for ((s, sm), (&h, &m)) in scales
+        .iter_mut()
+        .zip(scaled_means.iter_mut())
+        .zip(halves.iter().zip(means))
+    {
+        *s = h.sqrt();
+        *sm = *s * m;
+    }
     let constants = model.constants_thawed(&probe.frozen);
-    for base in (0..padded).step_by(FRAMES_PER_BLOCK) {
+    let out = &mut scratch.model_emissions;
+    let blocks = probe.data.chunks_exact(dims * FRAMES_PER_BLOCK);
+    for (base, block) in (0..padded).step_by(FRAMES_PER_BLOCK).zip(blocks) {
         let mut acc = [[0.0f32; FRAMES_PER_BLOCK]; K];
         for (k, row) in acc.iter_mut().enumerate() {
             *row = [constants[k]; FRAMES_PER_BLOCK];
         }
-        for d in 0..dims {
-            let x = &probe.data[d * padded + base..d * padded + base + FRAMES_PER_BLOCK];
+        for (d, x) in block.chunks_exact(FRAMES_PER_BLOCK).enumerate() {
             for (k, row) in acc.iter_mut().enumerate() {
-                let (m, minus_h) = (means[k * dims + d], -halves[k * dims + d]);
+                let (s, minus_sm) = (scales[k * dims + d], -scaled_means[k * dims + d]);
                 for (a, &x) in row.iter_mut().zip(x) {
-                    let diff = x - m;
-                    *a = fmadd::<FMA, _>(minus_h * diff, diff, *a);
+                    let z = fmadd::<FMA, _>(x, s, minus_sm);
+                    *a = fmadd::<FMA, _>(-z, z, *a);
                 }
             }
         }
@@ -354,7 +382,6 @@ fn forward<const K: usize, const FMA: bool>(
     scratch: &mut Scratch,
 ) {
     const L: usize = MODELS_PER_GROUP;
-    let padded = probe.padded;
     let mut a = [[[0.0f64; L]; K]; K];
     let mut weights = [[0.0f64; L]; K];
     for (l, model) in group.iter().enumerate() {
@@ -400,9 +427,10 @@ fn forward<const K: usize, const FMA: bool>(
                 total[l] += w;
             }
         }
+        let conditionals = &mut scratch.conditionals[t * L..(t + 1) * L];
         for l in 0..L {
             ln_total[l] = ln_normal::<FMA>(total[l]);
-            scratch.conditionals[l * padded + t] = best[l] + ln_total[l];
+            conditionals[l] = best[l] + ln_total[l];
         }
     }
 }
