@@ -117,6 +117,24 @@ fn assert_viewer_bounds(subject: &str) {
             .fold(0.0, f64::max)
     };
     let real_peak = j.real.iter().map(|w| peak(w, false)).fold(0.0, f64::max);
+    // Peak angular speed of every joint angle (canonical channel -> °/s).
+    let angular = |w: &WalkFrames, looping: bool| -> Vec<(usize, f64)> {
+        let m = evaluate(&j.reference, &j.skeleton, w, looping).unwrap();
+        m.motion
+            .angular_speeds
+            .iter()
+            .map(|a| (a.channel, a.peak_deg_s))
+            .collect()
+    };
+    let real_angular: Vec<Vec<(usize, f64)>> = j.real.iter().map(|w| angular(w, false)).collect();
+    let real_angular_peak = |channel: usize| {
+        real_angular
+            .iter()
+            .flatten()
+            .filter(|(c, _)| *c == channel)
+            .map(|(_, v)| *v)
+            .fold(0.0, f64::max)
+    };
     for (a, b) in j.cleaned.iter().zip(&j.uncleaned) {
         assert!(
             a.frames
@@ -131,6 +149,20 @@ fn assert_viewer_bounds(subject: &str) {
             cleaned <= real_peak && cleaned <= 1.2 * uncleaned,
             "subject {subject}: cleaned peak {cleaned} vs uncleaned {uncleaned}, real {real_peak}"
         );
+        // Nor does any joint angle turn faster than in the real walks or the uncleaned one: lifting
+        // a toe tip out of the ground with hip and knee bent 16's knee 30° and snapped it back
+        // at 2.8 times its real peak angular speed, while the toe itself stayed slow.
+        for ((channel, cleaned), (_, uncleaned)) in
+            angular(a, true).into_iter().zip(angular(b, true))
+        {
+            let bound = real_angular_peak(channel).max(1.2 * uncleaned);
+            assert!(
+                cleaned <= bound,
+                "subject {subject}: channel {channel} turns at {cleaned:.0}°/s cleaned, \
+                 {uncleaned:.0}°/s uncleaned, real peak {:.0}°/s",
+                real_angular_peak(channel)
+            );
+        }
     }
     // Planted feet wander as far as real ones: held still, generated walks were told from real
     // ones by their legs.

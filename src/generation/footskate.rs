@@ -3,9 +3,9 @@
 //! Stance phases come from [`super::plants`] (height and speed with hysteresis, confirmed by the
 //! gait phase). During a stance the ball of the foot is kept within the subject's stance drift
 //! (how far a planted foot wanders in its real walks) of the stance's mean position; in
-//! every frame a foot whose ball or toe tip is below the ground is lifted out of it (with a short
-//! fade); before and after, the correction fades out with a smoothstep over a
-//! ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
+//! every frame a foot whose ball or toe tip is below the ground is lifted out of it (the toes
+//! turn their tip up first, [`super::leg_ik::ToeRig`], and the leg lifts the rest, with a short
+//! fade); before and after, the correction fades out with a smoothstep over a ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
 //! never longer than half the gap to the foot's next stance. The root, and so the body's travel,
 //! is never moved: the legs alone absorb the correction ([`super::leg_ik`]), the angle
 //! corrections are smoothed in time and kept inside the joint ranges.
@@ -13,7 +13,7 @@
 use super::body::{Leg, Legs};
 use super::error::GenerationError;
 use super::joint_range::JointRanges;
-use super::leg_ik::LegRig;
+use super::leg_ik::{LegRig, ToeRig};
 use super::plants::stance_phases;
 use super::smoothing::gaussian_smooth;
 use crate::mocap::{AngleUnit, Kinematics, MotionLayout, Skeleton};
@@ -33,6 +33,8 @@ pub const LIFT_PASSES: usize = 8;
 const LIFT_DAMPING_SCALE: f64 = 0.3;
 /// Depth below the ground that needs no further pass (m).
 const LIFT_TOLERANCE_M: f64 = 0.002;
+/// Most the toes turn up in one pass to lift their tip out of the ground (degrees).
+const MAX_TOE_LIFT_DEG: f64 = 10.0;
 /// Largest slope of the smoothstep `3x² − 2x³` on `[0, 1]`.
 const SMOOTHSTEP_SLOPE: f64 = 1.5;
 
@@ -167,27 +169,44 @@ pub fn clean_footskate(
     let ground_m = footing.ground_m;
     let legs = Legs::find(skeleton)?;
     let kinematics = Kinematics::new(skeleton, layout);
-    for pass in 0..=LIFT_PASSES {
-        let positions: Vec<Vec<Vector3<f64>>> = frames
+    let toes: Vec<ToeRig> = legs
+        .both()
+        .into_iter()
+        .filter_map(|leg| ToeRig::new(layout, leg))
+        .collect();
+    let poses = |frames: &[Vec<f64>]| -> Vec<Vec<Vector3<f64>>> {
+        frames
             .iter()
             .map(|f| kinematics.pose(f, AngleUnit::Degrees).positions)
-            .collect();
-        let depth = |leg: Leg| {
-            positions
-                .iter()
-                .map(|p| depth_below_ground(p, leg, ground_m))
-                .fold(0.0, f64::max)
-        };
-        if pass > 0
-            && legs
+            .collect()
+    };
+    for pass in 0..=LIFT_PASSES {
+        if pass > 0 {
+            let positions = poses(frames);
+            let deepest = |leg: Leg| {
+                positions
+                    .iter()
+                    .map(|p| depth_below_ground(p, leg, ground_m))
+                    .fold(0.0, f64::max)
+            };
+            if legs
                 .both()
                 .into_iter()
-                .all(|leg| depth(leg) <= LIFT_TOLERANCE_M)
-        {
-            break;
+                .all(|leg| deepest(leg) <= LIFT_TOLERANCE_M)
+            {
+                break;
+            }
         }
         let before = frames.to_vec();
-        let mut channels = Vec::new();
+        // The toes lift their own tip first and the leg only what they cannot (hip and knee
+        // alone bent 16's knee 30° more at a forefoot contact and snapped it back in 6 frames).
+        for frame in frames.iter_mut() {
+            for t in &toes {
+                t.lift(&kinematics, ground_m, MAX_TOE_LIFT_DEG, frame);
+            }
+        }
+        let positions = poses(frames);
+        let mut channels: Vec<usize> = toes.iter().map(|t| t.channel).collect();
         for leg in legs.both() {
             let Some(rig) = LegRig::new(layout, leg, ranges) else {
                 continue;
@@ -203,10 +222,8 @@ pub fn clean_footskate(
             } else {
                 Vec::new()
             };
-            for (f, slot) in targets(&positions, leg, &stances, footing, frame_rate_hz, pass > 0)
-                .iter()
-                .enumerate()
-            {
+            let wanted = targets(&positions, leg, &stances, footing, frame_rate_hz, pass > 0);
+            for (f, slot) in wanted.iter().enumerate() {
                 let Some(offset) = slot else { continue };
                 let wanted_ball = positions[f][leg.ball_joint] + offset;
                 rig.solve(&kinematics, &wanted_ball, &mut frames[f]);

@@ -112,3 +112,50 @@ impl LegRig {
         }
     }
 }
+
+/// The toes' hinge (toes rx), which lifts the tip of the toes out of the ground without moving
+/// the rest of the leg: a straight leg barely raises the foot per degree of hip and knee, and
+/// bending the knee pitches the toes further down.
+#[derive(Debug, Clone)]
+pub struct ToeRig {
+    /// The leg.
+    pub leg: Leg,
+    /// Canonical channel of toes rx.
+    pub channel: usize,
+}
+
+impl ToeRig {
+    /// The rig of `leg`, or `None` if the toes have no rx.
+    pub fn new(layout: &MotionLayout, leg: Leg) -> Option<ToeRig> {
+        Some(ToeRig {
+            leg,
+            channel: layout.channel(Segment::Bone(leg.toes), Dof::Rx)?,
+        })
+    }
+
+    /// Turns the toes of `frame` (degrees) so their tip rises to `height` (m) if it is below it,
+    /// by at most `max_deg`; leaves the frame unchanged if anything non-finite turns up.
+    pub fn lift(&self, kinematics: &Kinematics, height: f64, max_deg: f64, frame: &mut [f64]) {
+        let start = frame[self.channel];
+        let mut work = frame.to_vec();
+        let mut tip = |angle: f64| {
+            work[self.channel] = angle;
+            kinematics.pose(&work, AngleUnit::Degrees).positions[self.leg.toe_joint].y
+        };
+        let mut angle = start;
+        for _ in 0..ITERATIONS {
+            let here = tip(angle);
+            if here >= height {
+                break;
+            }
+            let slope = (tip(angle + STEP_DEG) - here) / STEP_DEG;
+            if !slope.is_finite() || slope.abs() < 1e-6 {
+                break;
+            }
+            angle = (angle + (height - here) / slope).clamp(start - max_deg, start + max_deg);
+        }
+        if angle.is_finite() {
+            frame[self.channel] = angle;
+        }
+    }
+}
