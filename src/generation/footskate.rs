@@ -5,8 +5,9 @@
 //! (how far a planted foot wanders in its real walks) of the stance's mean position; in
 //! every frame a foot whose ball or toe tip is below the ground is lifted out of it (the toes
 //! turn their tip up first, [`super::leg_ik::ToeRig`], and the leg lifts the rest, with a short
-//! fade); before and after, the correction fades out with a smoothstep over a ramp long enough that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and
-//! never longer than half the gap to the foot's next stance. The root, and so the body's travel,
+//! fade); before and after, the correction fades out with a smoothstep over a ramp long enough
+//! that it adds at most [`MAX_ADDED_SPEED_M_S`] to the foot's own speed, and never longer than
+//! half the gap to the foot's next stance. The root, and so the body's travel,
 //! is never moved: the legs alone absorb the correction ([`super::leg_ik`]), the angle
 //! corrections are smoothed in time and kept inside the joint ranges.
 

@@ -112,7 +112,7 @@ pub fn ball_drift(positions: &[Vec<Vector3<f64>>], leg: Leg, stance: &Range<usiz
         .fold(0.0, f64::max)
 }
 
-/// How far a planted foot wanders in captured walks: the median [`ball_drift`] over every stance
+/// How far a planted foot wanders in captured walks: the median `ball_drift` over every stance
 /// of both feet in `walks` (each walk's legs and joint positions per frame, levelled onto the
 /// ground at `ground_m`); `None` without a stance.
 pub fn stance_drift(
