@@ -108,29 +108,29 @@ fn assert_viewer_bounds(subject: &str) {
         .filter(|s| s.segment == Segment::Root)
         .flat_map(|s| s.offset..s.offset + s.dofs.len())
         .collect();
-    let peak = |w: &WalkFrames, looping: bool| {
+    // Each walk's fastest joint (m/s) and the peak angular speed of every joint angle
+    // (canonical channel, °/s), from one evaluation.
+    let speeds = |w: &WalkFrames, looping: bool| -> (f64, Vec<(usize, f64)>) {
         let m = evaluate(&j.reference, &j.skeleton, w, looping).unwrap();
-        m.motion
+        let peak = m
+            .motion
             .joint_speeds
             .iter()
             .map(|s| s.peak_m_s)
-            .fold(0.0, f64::max)
-    };
-    let real_peak = j.real.iter().map(|w| peak(w, false)).fold(0.0, f64::max);
-    // Peak angular speed of every joint angle (canonical channel -> °/s).
-    let angular = |w: &WalkFrames, looping: bool| -> Vec<(usize, f64)> {
-        let m = evaluate(&j.reference, &j.skeleton, w, looping).unwrap();
-        m.motion
+            .fold(0.0, f64::max);
+        let angular = m
+            .motion
             .angular_speeds
             .iter()
             .map(|a| (a.channel, a.peak_deg_s))
-            .collect()
+            .collect();
+        (peak, angular)
     };
-    let real_angular: Vec<Vec<(usize, f64)>> = j.real.iter().map(|w| angular(w, false)).collect();
+    let real: Vec<(f64, Vec<(usize, f64)>)> = j.real.iter().map(|w| speeds(w, false)).collect();
+    let real_peak = real.iter().map(|r| r.0).fold(0.0, f64::max);
     let real_angular_peak = |channel: usize| {
-        real_angular
-            .iter()
-            .flatten()
+        real.iter()
+            .flat_map(|r| &r.1)
             .filter(|(c, _)| *c == channel)
             .map(|(_, v)| *v)
             .fold(0.0, f64::max)
@@ -144,7 +144,8 @@ fn assert_viewer_bounds(subject: &str) {
             "subject {subject}: the cleanup moved the root"
         );
         // No joint faster than in the subject's real walks, and no snap the walk did not have.
-        let (cleaned, uncleaned) = (peak(a, true), peak(b, true));
+        let ((cleaned, cleaned_angular), (uncleaned, uncleaned_angular)) =
+            (speeds(a, true), speeds(b, true));
         assert!(
             cleaned <= real_peak && cleaned <= 1.2 * uncleaned,
             "subject {subject}: cleaned peak {cleaned} vs uncleaned {uncleaned}, real {real_peak}"
@@ -153,7 +154,7 @@ fn assert_viewer_bounds(subject: &str) {
         // a toe tip out of the ground with hip and knee bent 16's knee 30° and snapped it back
         // at 2.8 times its real peak angular speed, while the toe itself stayed slow.
         for ((channel, cleaned), (_, uncleaned)) in
-            angular(a, true).into_iter().zip(angular(b, true))
+            cleaned_angular.into_iter().zip(uncleaned_angular)
         {
             let bound = real_angular_peak(channel).max(1.2 * uncleaned);
             assert!(

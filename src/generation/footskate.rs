@@ -182,31 +182,34 @@ pub fn clean_footskate(
             .collect()
     };
     for pass in 0..=LIFT_PASSES {
-        if pass > 0 {
-            let positions = poses(frames);
-            let deepest = |leg: Leg| {
-                positions
-                    .iter()
-                    .map(|p| depth_below_ground(p, leg, ground_m))
-                    .fold(0.0, f64::max)
-            };
-            if legs
+        let mut positions = poses(frames);
+        let deepest = |leg: Leg| {
+            positions
+                .iter()
+                .map(|p| depth_below_ground(p, leg, ground_m))
+                .fold(0.0, f64::max)
+        };
+        if pass > 0
+            && legs
                 .both()
                 .into_iter()
                 .all(|leg| deepest(leg) <= LIFT_TOLERANCE_M)
-            {
-                break;
-            }
+        {
+            break;
         }
         let before = frames.to_vec();
         // The toes lift their own tip first and the leg only what they cannot (hip and knee
         // alone bent 16's knee 30° more at a forefoot contact and snapped it back in 6 frames).
-        for frame in frames.iter_mut() {
-            for t in &toes {
+        let mut lifted = false;
+        for (frame, pose) in frames.iter_mut().zip(&positions) {
+            for t in toes.iter().filter(|t| pose[t.leg.toe_joint].y < ground_m) {
                 t.lift(&kinematics, ground_m, MAX_TOE_LIFT_DEG, frame);
+                lifted = true;
             }
         }
-        let positions = poses(frames);
+        if lifted {
+            positions = poses(frames);
+        }
         let mut channels: Vec<usize> = toes.iter().map(|t| t.channel).collect();
         for leg in legs.both() {
             let Some(rig) = LegRig::new(layout, leg, ranges) else {
