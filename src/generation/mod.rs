@@ -24,6 +24,7 @@ mod semi_markov;
 mod smoothing;
 mod style;
 mod style_bounds;
+mod style_precision;
 
 pub use body::{Leg, Legs};
 pub use durations::DurationModel;
@@ -43,3 +44,4 @@ pub use plants::{stance_drift, stance_phases};
 pub use root::heading;
 pub use style::{GaitStyle, PaperRoot, ROOT_CHANNELS, StyleWalk, paper_state_frames, state_order};
 pub use style_bounds::{MAX_STATE_FRAMES, MAX_STATE_SECONDS};
+pub use style_precision::round_style_numbers;

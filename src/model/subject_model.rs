@@ -278,9 +278,10 @@ impl SubjectModel {
     }
 
     /// Reads a model from JSON and [validates](SubjectModel::validate) it: other format
-    /// versions, inconsistent shapes and implausible numbers are refused.
+    /// versions, inconsistent shapes and implausible numbers are refused. Its generation style
+    /// is read at the precision a learnt one is stored with.
     pub fn from_json(text: &str) -> Result<SubjectModel, ModelError> {
-        let value: serde_json::Value =
+        let mut value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ModelError::Invalid(e.to_string()))?;
         let version = value
             .get("format_version")
@@ -295,10 +296,24 @@ impl SubjectModel {
             });
         }
         super::validate::check_matrix_shapes(&value)?;
+        round_styles(&mut value);
         let model: SubjectModel =
             serde_json::from_value(value).map_err(|e| ModelError::Invalid(e.to_string()))?;
         model.validate()?;
         Ok(model)
+    }
+}
+
+/// Brings the styles of a model's JSON and of the models kept beside it to the precision a
+/// learnt style has.
+fn round_styles(model: &mut serde_json::Value) {
+    if let Some(style) = model.get_mut("style") {
+        crate::generation::round_style_numbers(style);
+    }
+    for beside in ["generator", "cross_rig"] {
+        if let Some(beside) = model.get_mut(beside) {
+            round_styles(beside);
+        }
     }
 }
 

@@ -335,11 +335,14 @@ pub fn train_subject_with_progress(
             &model.layout,
             &style_walks,
         )
+        .map_err(|e| e.to_string())
+        .and_then(GaitStyle::at_stored_precision)
         .and_then(|style| {
-            style.validate(model.hmm.n_states(), model.layout.len())?;
+            style
+                .validate(model.hmm.n_states(), model.layout.len())
+                .map_err(|e| e.to_string())?;
             Ok(style)
         })
-        .map_err(|e| e.to_string())
     };
     (model.style, model.style_error) = match learnt {
         Ok(style) => (Some(style), None),
