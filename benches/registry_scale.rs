@@ -12,8 +12,8 @@
 //! `GK_REGISTRY_STRIPPED=1` stores the models without their generation style, as before.
 //!
 //! `GK_BUNDLES=N GK_BUNDLES_OUT=FILE` instead writes N signed bundles of such subjects, one per
-//! line, for `POST /v1/gallery/import` (`scripts/gallery_import.sh`), signed with the key
-//! `GK_BUNDLE_KEY` (`<id>:<hex>`, as `GAITKEEPER_BUNDLE_KEY` takes it).
+//! line (`-` for standard output), for `POST /v1/gallery/import` (`scripts/gallery_import.sh`),
+//! signed with the key `GK_BUNDLE_KEY` (`<id>:<hex>`, as `GAITKEEPER_BUNDLE_KEY` takes it).
 
 #[path = "support/mod.rs"]
 mod support;
@@ -192,7 +192,11 @@ fn write_bundles(count: usize, out: &str) {
         .iter()
         .map(|s| std::fs::read_to_string(support::paths(s, "01").0).expect("asf"))
         .collect();
-    let mut file = std::io::BufWriter::new(std::fs::File::create(out).expect("out"));
+    let mut file: std::io::BufWriter<Box<dyn Write>> = std::io::BufWriter::new(if out == "-" {
+        Box::new(std::io::stdout().lock())
+    } else {
+        Box::new(std::fs::File::create(out).expect("out"))
+    });
     let started = Instant::now();
     for index in 0..count {
         let model = support::member(&real, index);

@@ -49,6 +49,21 @@ fn pieces_in_store(dir: &std::path::Path, pieces: &[Vec<u8>]) -> usize {
         .count()
 }
 
+/// The bytes of `subject`'s model as the store holds them (its deflated JSON).
+async fn stored_model(db: &std::path::Path, subject: &str) -> Vec<u8> {
+    use sqlx::{Connection, Row};
+    let url = format!("sqlite://{}?mode=ro", db.display());
+    let mut conn = sqlx::SqliteConnection::connect(&url).await.expect("open");
+    let row = sqlx::query("SELECT model_deflated FROM models WHERE subject_id = ?")
+        .bind(subject)
+        .fetch_one(&mut conn)
+        .await
+        .expect("the model row");
+    let stored: Vec<u8> = row.try_get(0).expect("deflated");
+    conn.close().await.expect("close");
+    stored
+}
+
 /// Erases `subject`, then checks that none of `pieces` is left in the store's files, while the
 /// server runs and after it stops.
 async fn erase_and_expect_none_left(
@@ -318,22 +333,16 @@ async fn erasure_leaves_no_model_or_scoring_entry_in_the_store_files() {
         .await
         .expect("import");
     assert_eq!(imported.status(), 200);
-    // The compact form (in `active_models`) and the model's JSON (in `models`): 64-byte runs of
-    // the compact bytes, and numbers of the model that no other row holds.
+    // The compact form (in `active_models` and the scoring mirror) and the model's JSON as
+    // stored (deflated, in `models`): 64-byte runs of each.
     let entry = server.service.registry().get("m1").expect("registered");
     let Scoring::Compact(compact) = &entry.scoring else {
         panic!("a diagonal model has a compact form");
     };
     let bytes = compact.to_bytes();
     let mut pieces: Vec<Vec<u8>> = bytes.chunks(64).step_by(3).map(<[u8]>::to_vec).collect();
-    let means = bundles::model_07()["hmm"]["means"].to_string();
-    pieces.extend(
-        means
-            .split(',')
-            .filter(|n| n.len() > 14)
-            .step_by(20)
-            .map(|n| n.trim_matches(|c| c == '[' || c == ']').as_bytes().to_vec()),
-    );
+    let stored = stored_model(&dir.join("gaitkeeper.db"), "m1").await;
+    pieces.extend(stored.chunks(64).step_by(3).map(<[u8]>::to_vec));
     let before = pieces_in_store(&dir, &pieces);
     assert!(
         before > pieces.len() / 2 && pieces.len() > 10,

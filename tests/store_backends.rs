@@ -191,7 +191,7 @@ async fn contract(url: &str) {
         (
             scoring[0].version,
             scoring[0].compact.as_deref(),
-            scoring[0].model_json.as_deref()
+            scoring[0].model.clone().map(|m| m.into_text().unwrap())
         ),
         (1, Some([1u8, 2, 3].as_slice()), None),
         "the compact form, and no JSON when there is one"
@@ -217,9 +217,9 @@ async fn contract(url: &str) {
         (
             scoring[0].version,
             scoring[0].compact.as_deref(),
-            scoring[0].model_json.as_deref()
+            scoring[0].model.clone().map(|m| m.into_text().unwrap())
         ),
-        (2, None, Some("{\"v\":2}"))
+        (2, None, Some("{\"v\":2}".to_string()))
     );
     store
         .activate_model("alice", 1, Some(&[1, 2, 3]))

@@ -70,6 +70,9 @@ pub struct Service {
     training: CpuPool,
     /// Serialises the writes that change the registry (model commits, erasure, import).
     registry_writes: tokio::sync::Mutex<()>,
+    /// The store's [scoring generation](Store::scoring_generation) the registry is known to be
+    /// in step with: reconciling is skipped while the store's is still this one.
+    in_step_with: std::sync::Mutex<Option<(i64, String)>>,
     ready: AtomicBool,
     /// This process's name in the job queue's `owner` column.
     replica_id: String,
@@ -108,6 +111,7 @@ impl Service {
             models: ModelCache::new(config.model_cache),
             keys: KeyRing::default(),
             registry_writes: tokio::sync::Mutex::new(()),
+            in_step_with: std::sync::Mutex::new(None),
             ready: AtomicBool::new(false),
             replica_id: format!("{}-{}", std::process::id(), random_hex(6)),
             jobs_wakeup: tokio::sync::Notify::new(),

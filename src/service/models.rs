@@ -61,10 +61,14 @@ fn registry_entries(
             }
             continue;
         }
-        let Some(json) = &row.model_json else {
+        let Some(stored) = row.model else {
             continue;
         };
-        match SubjectModel::from_json(json) {
+        match stored
+            .into_text()
+            .map_err(|e| e.to_string())
+            .and_then(|json| SubjectModel::from_json(&json).map_err(|e| e.to_string()))
+        {
             Ok(mut model) => {
                 model.rename(&row.subject_id);
                 let entry = RegisteredModel::from_model(
@@ -94,6 +98,9 @@ impl Service {
         // Changes announced while loading are applied after it, not under it.
         let _writes = self.registry_writes.lock().await;
         let started = std::time::Instant::now();
+        // Read before the entries: a change committed after it is compared by the next
+        // reconciliation.
+        let generation = self.store.scoring_generation().await?;
         let mut models = Vec::new();
         let mut backfill = Vec::new();
         {
@@ -121,6 +128,7 @@ impl Service {
         let read_s = started.elapsed().as_secs_f64();
         self.registry
             .replace(models.into_iter().map(Arc::new).collect());
+        self.set_in_step_with(generation);
         tracing::info!(
             models = self.registry.len(),
             read_and_decode_seconds = read_s,

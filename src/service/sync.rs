@@ -64,7 +64,7 @@ impl Service {
             let period = Duration::from_millis(service.config().reconcile_ms.max(100));
             loop {
                 tokio::time::sleep(period).await;
-                if let Err(error) = service.reconcile_registry().await {
+                if let Err(error) = service.reconcile_if_changed().await {
                     tracing::error!(%error, "registry reconciliation failed");
                 }
             }
@@ -110,6 +110,30 @@ impl Service {
             }
         }
         Ok(())
+    }
+
+    /// [Reconciles](Service::reconcile_registry) unless the store tells that no active model
+    /// changed since the registry was last in step with it (a SQLite file, where reading every
+    /// subject's version holds its only connection: 2-3 s at a million subjects, during which
+    /// identify waited).
+    pub async fn reconcile_if_changed(&self) -> Result<(), ServiceError> {
+        let generation = self.store().scoring_generation().await?;
+        if generation.is_some() && *self.in_step_with() == generation {
+            return Ok(());
+        }
+        self.reconcile_registry().await?;
+        self.set_in_step_with(generation);
+        Ok(())
+    }
+
+    fn in_step_with(&self) -> std::sync::MutexGuard<'_, Option<(i64, String)>> {
+        self.in_step_with.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Records that the registry holds every change up to `generation` (read before the
+    /// registry's own read of the store).
+    pub(super) fn set_in_step_with(&self, generation: Option<(i64, String)>) {
+        *self.in_step_with() = generation;
     }
 
     /// Compares every `(subject, active version)` in the database with the registry and refreshes

@@ -16,10 +16,39 @@ pub struct ImportedSubject {
     pub active_version: Option<i64>,
 }
 
+/// An imported subject's skeleton and model JSON, deflated.
+struct Deflated {
+    skeleton: Option<Vec<u8>>,
+    models: Vec<Vec<u8>>,
+}
+
+/// The deflated texts of every subject of `batch`, computed on a blocking thread.
+async fn deflate_batch(batch: &[ImportedSubject]) -> Result<Vec<Deflated>, StoreError> {
+    let mut texts = Vec::new();
+    for imported in batch {
+        texts.extend(imported.skeleton_asf.clone());
+        texts.extend(
+            imported
+                .models
+                .iter()
+                .map(|row| row.model_json.clone().into_bytes()),
+        );
+    }
+    let mut deflated = super::deflated::deflate_all(texts).await?.into_iter();
+    Ok(batch
+        .iter()
+        .map(|imported| Deflated {
+            skeleton: imported.skeleton_asf.as_ref().and_then(|_| deflated.next()),
+            models: deflated.by_ref().take(imported.models.len()).collect(),
+        })
+        .collect())
+}
+
 /// Inside a transaction: writes an imported subject and its versions.
 async fn insert_imported(
     conn: &mut sqlx::AnyConnection,
     imported: &ImportedSubject,
+    deflated: &Deflated,
 ) -> Result<(), StoreError> {
     let subject = &imported.subject;
     sqlx::query(
@@ -32,11 +61,11 @@ async fn insert_imported(
     .bind(&subject.retain_until)
     .bind(subject.created_at)
     .bind(imported.active_version)
-    .bind(imported.skeleton_asf.as_deref())
+    .bind(deflated.skeleton.as_deref())
     .execute(&mut *conn)
     .await?;
-    for row in &imported.models {
-        insert_version(&mut *conn, row, row.version).await?;
+    for (row, model) in imported.models.iter().zip(&deflated.models) {
+        insert_version(&mut *conn, row, row.version, model).await?;
     }
     Ok(())
 }
@@ -72,8 +101,9 @@ impl Store {
     /// Creates a subject with its skeleton and model versions (an imported bundle), in one
     /// transaction.
     pub async fn import_subject(&self, imported: &ImportedSubject) -> Result<(), StoreError> {
+        let deflated = deflate_batch(std::slice::from_ref(imported)).await?;
         let mut tx = self.pool().begin().await?;
-        insert_imported(&mut tx, imported).await?;
+        insert_imported(&mut tx, imported, &deflated[0]).await?;
         insert_active(&mut tx, imported).await?;
         self.announce(&mut tx, &imported.subject.id).await?;
         tx.commit().await?;
@@ -89,10 +119,11 @@ impl Store {
         audit: &[super::AuditRow],
     ) -> Result<(), BatchError> {
         let whole = |source: StoreError| BatchError { item: None, source };
+        let deflated = deflate_batch(batch).await.map_err(whole)?;
         let mut tx = self.pool().begin().await.map_err(|e| whole(e.into()))?;
-        for (item, imported) in batch.iter().enumerate() {
+        for (item, (imported, deflated)) in batch.iter().zip(&deflated).enumerate() {
             let step = async {
-                insert_imported(&mut tx, imported).await?;
+                insert_imported(&mut tx, imported, deflated).await?;
                 self.announce(&mut tx, &imported.subject.id).await
             };
             if let Err(source) = step.await {

@@ -6,6 +6,7 @@
 
 mod audit;
 mod bundle_keys;
+mod deflated;
 mod files;
 mod idempotency;
 mod imports;
@@ -22,7 +23,7 @@ pub use idempotency::{IdempotencyClaim, IdempotencyRow, NewClaim};
 pub use imports::{BatchError, ImportedSubject};
 pub use jobs::JobRow;
 pub use keys::KeyRow;
-pub use models::{ModelRow, ScoringRow};
+pub use models::{ModelRow, ScoringRow, StoredModel};
 pub use samples::{SampleBlob, SampleRow};
 pub use subjects::{Erasure, NewSubject, SubjectRow};
 
@@ -97,6 +98,11 @@ const MIGRATIONS: &[(i64, &str, &str)] = &[
         7,
         "retention index",
         include_str!("../../migrations/0007_retention_index.sql"),
+    ),
+    (
+        8,
+        "deflated models",
+        include_str!("../../migrations/0008_deflated_models.sql"),
     ),
 ];
 

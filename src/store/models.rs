@@ -1,5 +1,6 @@
 //! Model versions: immutable, numbered per subject, one of them active.
 
+use super::deflated::{deflate_all, inflate_text};
 use super::{Store, StoreError};
 use sqlx::Row;
 use sqlx::any::AnyRow;
@@ -38,21 +39,59 @@ pub struct ScoringRow {
     pub pipeline: String,
     /// The compact scoring form.
     pub compact: Option<Vec<u8>>,
-    /// The model JSON, only when there is no compact form.
-    pub model_json: Option<String>,
+    /// The model's JSON as stored, only when there is no compact form.
+    pub model: Option<StoredModel>,
 }
 
-fn from_row(row: &AnyRow) -> Result<ModelRow, sqlx::Error> {
+/// A model's JSON as the store holds it; [`StoredModel::into_text`] reads it (inflating is CPU
+/// work: do it off the async runtime).
+#[derive(Debug, Clone, PartialEq)]
+pub enum StoredModel {
+    /// Deflated (every version written since migration 8).
+    Deflated(Vec<u8>),
+    /// As text (versions written before).
+    Text(String),
+}
+
+fn from_row(row: &AnyRow) -> Result<ModelRow, StoreError> {
     Ok(ModelRow {
         subject_id: row.try_get("subject_id")?,
         version: row.try_get("version")?,
         created_at: row.try_get("created_at")?,
         pipeline: row.try_get("pipeline")?,
         sample_ids: row.try_get("sample_ids")?,
-        model_json: row.try_get("model_json")?,
+        model_json: stored_model(row)?.map_or(Ok(String::new()), StoredModel::into_text)?,
         fit_report_json: row.try_get("fit_report_json")?,
         compact: None,
     })
+}
+
+/// Model rows from query rows, on a blocking thread: each model's JSON is inflated.
+async fn from_rows(rows: Vec<AnyRow>) -> Result<Vec<ModelRow>, StoreError> {
+    tokio::task::spawn_blocking(move || rows.iter().map(from_row).collect())
+        .await
+        .map_err(|e| StoreError::Database(sqlx::Error::Decode(e.into())))?
+}
+
+/// The model of a row with `model_json` and `model_deflated` (both `NULL` in a scoring entry
+/// that has a compact form).
+fn stored_model(row: &AnyRow) -> Result<Option<StoredModel>, sqlx::Error> {
+    Ok(match row.try_get::<Option<Vec<u8>>, _>("model_deflated")? {
+        Some(deflated) => Some(StoredModel::Deflated(deflated)),
+        None => row
+            .try_get::<Option<String>, _>("model_json")?
+            .map(StoredModel::Text),
+    })
+}
+
+impl StoredModel {
+    /// The model's JSON text.
+    pub fn into_text(self) -> Result<String, StoreError> {
+        match self {
+            StoredModel::Text(text) => Ok(text),
+            StoredModel::Deflated(deflated) => inflate_text(&deflated),
+        }
+    }
 }
 
 /// Which table holds the scoring entries to read at start-up.
@@ -66,17 +105,22 @@ enum ScoringSource {
 /// The scoring entries from the mirror, with the model JSON of an entry without a compact form.
 const MIRROR_SCORING: &str = "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
      CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM main.models m \
-     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json, \
+     CASE WHEN a.compact IS NULL THEN (SELECT m.model_deflated FROM main.models m \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_deflated \
      FROM scoring.mirror_entries a";
 
 /// The scoring entries from `active_models`, likewise.
 const TABLE_SCORING: &str = "SELECT a.subject_id, a.version, a.pipeline, a.compact, \
      CASE WHEN a.compact IS NULL THEN (SELECT m.model_json FROM models m \
-     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_json, \
+     CASE WHEN a.compact IS NULL THEN (SELECT m.model_deflated FROM models m \
+     WHERE m.subject_id = a.subject_id AND m.version = a.version) ELSE NULL END AS model_deflated \
      FROM active_models a";
 
-const COLUMNS: &str =
-    "subject_id, version, created_at, pipeline, sample_ids, model_json, fit_report_json";
+/// The columns a model version is read with.
+const COLUMNS: &str = "subject_id, version, created_at, pipeline, sample_ids, model_json, \
+     model_deflated, fit_report_json";
 
 /// Inside a transaction: records `version` as the subject's active model in `active_models`,
 /// with the pipeline of its `models` row and its compact form.
@@ -102,21 +146,24 @@ pub(super) async fn set_active_entry(
     Ok(())
 }
 
-/// Inside a transaction: inserts one model version (not made active).
+/// Inside a transaction: inserts one model version (not made active), with its JSON deflated
+/// ([`super::deflated::deflate`]) as `deflated`.
 pub(super) async fn insert_version(
     conn: &mut sqlx::AnyConnection,
     row: &ModelRow,
     version: i64,
+    deflated: &[u8],
 ) -> Result<(), StoreError> {
-    sqlx::query(sqlx::AssertSqlSafe(format!(
-        "INSERT INTO models ({COLUMNS}) VALUES ($1, $2, $3, $4, $5, $6, $7)"
-    )))
+    sqlx::query(
+        "INSERT INTO models (subject_id, version, created_at, pipeline, sample_ids, model_json, \
+         model_deflated, fit_report_json) VALUES ($1, $2, $3, $4, $5, '', $6, $7)",
+    )
     .bind(&row.subject_id)
     .bind(version)
     .bind(row.created_at)
     .bind(&row.pipeline)
     .bind(&row.sample_ids)
-    .bind(&row.model_json)
+    .bind(deflated)
     .bind(&row.fit_report_json)
     .execute(conn)
     .await?;
@@ -149,6 +196,7 @@ impl Store {
         row: &ModelRow,
         job: Option<(&str, &str, i64)>,
     ) -> Result<i64, StoreError> {
+        let deflated = deflate_all(vec![row.model_json.clone().into_bytes()]).await?;
         let mut tx = self.pool().begin().await?;
         // Lock the subject row on PostgreSQL so an erasure or another commit waits for us;
         // SQLite transactions are serialised by its single writer.
@@ -187,7 +235,7 @@ impl Store {
                 return Err(StoreError::LeaseLost);
             }
         }
-        insert_version(&mut tx, row, version).await?;
+        insert_version(&mut tx, row, version, &deflated[0]).await?;
         sqlx::query("UPDATE subjects SET active_version = $1 WHERE id = $2")
             .bind(version)
             .bind(&row.subject_id)
@@ -207,7 +255,7 @@ impl Store {
         .bind(subject_id)
         .fetch_all(self.pool())
         .await?;
-        Ok(rows.iter().map(from_row).collect::<Result<_, _>>()?)
+        from_rows(rows).await
     }
 
     /// One version.
@@ -220,7 +268,7 @@ impl Store {
         .fetch_optional(self.pool())
         .await?
         .ok_or(StoreError::NotFound)?;
-        Ok(from_row(&row)?)
+        from_rows(vec![row]).await.map(|mut rows| rows.remove(0))
     }
 
     /// The active model of every subject that has one, streamed (the registry at start-up): the
@@ -245,7 +293,7 @@ impl Store {
                         version: row.try_get("version")?,
                         pipeline: row.try_get("pipeline")?,
                         compact: row.try_get("compact")?,
-                        model_json: row.try_get("model_json")?,
+                        model: stored_model(&row)?,
                     })
                 })
             })
@@ -299,7 +347,7 @@ impl Store {
     pub async fn active_model(&self, subject_id: &str) -> Result<Option<ModelRow>, StoreError> {
         let row = sqlx::query(
             "SELECT m.subject_id, m.version, m.created_at, m.pipeline, m.sample_ids, m.model_json, \
-             m.fit_report_json, a.compact FROM models m JOIN active_models a \
+             m.model_deflated, m.fit_report_json, a.compact FROM models m JOIN active_models a \
              ON a.subject_id = m.subject_id AND a.version = m.version WHERE a.subject_id = $1",
         )
         .bind(subject_id)
@@ -308,9 +356,23 @@ impl Store {
         let Some(row) = row else {
             return Ok(None);
         };
-        let mut model = from_row(&row)?;
-        model.compact = row.try_get("compact")?;
+        let compact = row.try_get("compact")?;
+        let mut model = from_rows(vec![row]).await?.remove(0);
+        model.compact = compact;
         Ok(Some(model))
+    }
+
+    /// A value that changes with every committed change of `active_models` (by any process),
+    /// where the store keeps one: a SQLite file. `None` elsewhere.
+    pub async fn scoring_generation(&self) -> Result<Option<(i64, String)>, StoreError> {
+        if self.scoring_mirror_file().is_none() {
+            return Ok(None);
+        }
+        let row: Option<(i64, String)> =
+            sqlx::query_as("SELECT generation, lineage FROM main.active_models_generation")
+                .fetch_optional(self.pool())
+                .await?;
+        Ok(row)
     }
 
     /// `(subject id, active version)` of every subject with a model, in id order: what a
@@ -356,5 +418,66 @@ impl Store {
         self.announce(&mut tx, subject_id).await?;
         tx.commit().await?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::NewSubject;
+
+    /// Rows written before models were deflated (text in `model_json`, plain skeletons) read as
+    /// they were; new ones are deflated and read back the same.
+    #[tokio::test]
+    async fn text_written_before_deflation_reads_as_it_was() {
+        let store = Store::connect("sqlite::memory:").await.unwrap();
+        store.migrate().await.unwrap();
+        let subject = NewSubject {
+            id: "s".into(),
+            display_name: "S".into(),
+            consent_ref: "c".into(),
+            retain_until: None,
+            created_at: 1,
+        };
+        store.insert_subject(&subject).await.unwrap();
+        sqlx::query(
+            "INSERT INTO models (subject_id, version, created_at, pipeline, sample_ids, \
+             model_json, fit_report_json) VALUES ('s', 1, 2, 'p', '[]', '{\"old\":1}', '{}')",
+        )
+        .execute(store.pool())
+        .await
+        .unwrap();
+        sqlx::query("UPDATE subjects SET skeleton_asf = $1 WHERE id = 's'")
+            .bind(b":version 1.10\n".to_vec())
+            .execute(store.pool())
+            .await
+            .unwrap();
+        assert_eq!(store.model("s", 1).await.unwrap().model_json, "{\"old\":1}");
+        assert_eq!(
+            store.subject_skeleton("s").await.unwrap().unwrap(),
+            b":version 1.10\n"
+        );
+
+        let json = format!("{{\"new\":[{}]}}", ["1.25"; 400].join(","));
+        let row = ModelRow {
+            subject_id: "s".into(),
+            version: 0,
+            created_at: 3,
+            pipeline: "p".into(),
+            sample_ids: "[]".into(),
+            model_json: json.clone(),
+            fit_report_json: "{}".into(),
+            compact: None,
+        };
+        assert_eq!(store.insert_active_model(&row).await.unwrap(), 2);
+        let stored: (String, Vec<u8>) = sqlx::query_as(
+            "SELECT model_json, model_deflated FROM models WHERE subject_id = 's' AND version = 2",
+        )
+        .fetch_one(store.pool())
+        .await
+        .unwrap();
+        assert!(stored.0.is_empty() && stored.1.len() < json.len() / 10);
+        assert_eq!(store.model("s", 2).await.unwrap().model_json, json);
+        assert_eq!(store.models_of("s").await.unwrap().len(), 2);
     }
 }

@@ -90,7 +90,7 @@ impl Store {
         }
         if let Some(asf) = skeleton_asf {
             sqlx::query("UPDATE subjects SET skeleton_asf = $1 WHERE id = $2")
-                .bind(asf)
+                .bind(super::deflated::deflate(asf))
                 .bind(subject_id)
                 .execute(&mut *tx)
                 .await?;

@@ -128,7 +128,7 @@ impl Store {
     /// Stores the skeleton used for AMC-only uploads.
     pub async fn set_subject_skeleton(&self, id: &str, asf: &[u8]) -> Result<(), StoreError> {
         let done = sqlx::query("UPDATE subjects SET skeleton_asf = $1 WHERE id = $2")
-            .bind(asf)
+            .bind(super::deflated::deflate(asf))
             .bind(id)
             .execute(self.pool())
             .await?;
@@ -145,7 +145,8 @@ impl Store {
             .fetch_optional(self.pool())
             .await?
             .ok_or(StoreError::NotFound)?;
-        Ok(row.try_get("skeleton_asf")?)
+        let stored: Option<Vec<u8>> = row.try_get("skeleton_asf")?;
+        Ok(stored.map(super::deflated::skeleton_text))
     }
 
     /// Deletes a subject and everything derived from it, in one transaction, then purges the
