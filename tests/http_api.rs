@@ -210,20 +210,13 @@ async fn framework_errors_are_problems() {
     assert!(not_allowed.headers().contains_key("allow"));
     problem(not_allowed, 405, "method-not-allowed").await;
     let huge = oversized(
-        &http,
         &server.url("/v1/identify"),
         "multipart/form-data; boundary=x",
         (1 << 20) + 1024,
     )
     .await;
     problem(huge, 413, "payload-too-large").await;
-    let json_huge = oversized(
-        &http,
-        &server.url("/v1/subjects"),
-        "application/json",
-        200 << 10,
-    )
-    .await;
+    let json_huge = oversized(&server.url("/v1/subjects"), "application/json", 200 << 10).await;
     problem(json_huge, 413, "payload-too-large").await;
     let wrong_type = http
         .post(server.url("/v1/subjects"))
@@ -678,28 +671,64 @@ async fn a_stalled_upload_times_out_with_408() {
     server.stop();
 }
 
-/// Sends an over-limit body. The server answers 413 from the headers and closes the connection,
-/// which can race with the client still writing; such a transport error is retried (the answer that
-/// does arrive must still be checked by the caller).
-async fn oversized(
-    http: &reqwest::Client,
-    url: &str,
-    content_type: &str,
-    bytes: usize,
-) -> reqwest::Response {
-    let mut last_error = None;
-    for _ in 0..5 {
-        match http
-            .post(url)
-            .bearer_auth(ADMIN_KEY)
-            .header("content-type", content_type)
-            .body(vec![b' '; bytes])
-            .send()
-            .await
-        {
-            Ok(response) => return response,
-            Err(error) => last_error = Some(error),
-        }
+/// Announces an over-limit body of `bytes` and sends none of it: the server must answer from
+/// the headers alone. (Sending the body raced with the server closing the connection after its
+/// early 413, and the client then saw a broken pipe instead of the answer.)
+async fn oversized(url: &str, content_type: &str, bytes: usize) -> reqwest::Response {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let url = reqwest::Url::parse(url).expect("url");
+    let address = (url.host_str().expect("host"), url.port().expect("port"));
+    let mut stream = tokio::net::TcpStream::connect(address)
+        .await
+        .expect("connect");
+    let head = format!(
+        "POST {} HTTP/1.1\r\nHost: {}\r\nAuthorization: Bearer {ADMIN_KEY}\r\n\
+         Content-Type: {content_type}\r\nContent-Length: {bytes}\r\nConnection: close\r\n\r\n",
+        url.path(),
+        url.authority()
+    );
+    stream.write_all(head.as_bytes()).await.expect("write");
+    let mut raw = Vec::new();
+    tokio::time::timeout(
+        std::time::Duration::from_secs(10),
+        stream.read_to_end(&mut raw),
+    )
+    .await
+    .expect("an answer before the body")
+    .expect("read");
+    let text = String::from_utf8(raw).expect("text");
+    let (head, body) = text.split_once("\r\n\r\n").expect("a complete head");
+    let mut lines = head.lines();
+    let status: u16 = lines
+        .next()
+        .and_then(|line| line.split(' ').nth(1))
+        .and_then(|code| code.parse().ok())
+        .expect("status line");
+    let mut answer = axum::http::Response::builder().status(status);
+    let mut chunked = false;
+    for line in lines {
+        let (name, value) = line.split_once(':').expect("header");
+        chunked |= name.eq_ignore_ascii_case("transfer-encoding") && value.contains("chunked");
+        answer = answer.header(name.trim(), value.trim());
     }
-    panic!("no answer to an oversized body: {last_error:?}");
+    let body = if chunked {
+        unchunked(body)
+    } else {
+        body.to_string()
+    };
+    reqwest::Response::from(answer.body(body).expect("response"))
+}
+
+/// The payload of a chunked body.
+fn unchunked(mut body: &str) -> String {
+    let mut payload = String::new();
+    while let Some((size, rest)) = body.split_once("\r\n") {
+        let size = usize::from_str_radix(size.trim(), 16).expect("chunk size");
+        if size == 0 {
+            break;
+        }
+        payload.push_str(&rest[..size]);
+        body = &rest[size + 2..];
+    }
+    payload
 }
