@@ -10,8 +10,9 @@
 # benches/support) are written by the registry_scale bench and signed with a bundle key that the
 # server is given. They are written to a file first, or with GK_STREAM=1 (for galleries whose
 # bundles do not fit on the disk) streamed from the bench into the requests as it writes them,
-# so the import then shares the cores with writing the bundles. The server runs release, on 127.0.0.1, with a fresh data folder under
-# GK_WORK (default a new /tmp folder), which is left in place. "Cold" means every page of the
+# so the import then shares the cores with writing the bundles. The server runs release, on
+# 127.0.0.1, with a fresh data folder under GK_WORK (default a new /tmp folder), which is left
+# in place. "Cold" means every page of the
 # store's files was dropped from the page cache (`dd iflag=nocache`, posix_fadvise DONTNEED):
 # dropping all caches needs a privilege these machines do not give. GK_LOG=info keeps the
 # server's start-up log lines (scoring mirror read ahead, registry loaded) in server-N.log.
@@ -68,38 +69,31 @@ cold() {
 }
 trap 'kill $PID 2>/dev/null || true' EXIT
 
+# Prints the running total after a request of $1 subjects that took $2 seconds.
+progress() {
+    done_count=$(( done_count + $1 ))
+    printf '  %6d subjects imported (this request: %d at %.0f/s)\n' "$done_count" "$1" \
+        "$(echo "$1 / $2" | bc -l)"
+}
+
 start
 began=$(date +%s.%N)
+done_count=0
 if [ -n "${GK_STREAM:-}" ]; then
     # split runs one request per PER lines as the bench writes them.
     export ADMIN URL WORK N
     export -f import_request
     GK_BUNDLES=$N GK_BUNDLES_OUT=- GK_BUNDLE_KEY=$BUNDLE_KEY "$BENCH" |
         SHELL=/bin/bash split -l "$PER" --filter=import_request |
-        {
-            done_count=0
-            while read -r seconds; do
-                lines=$(( N - done_count < PER ? N - done_count : PER ))
-                done_count=$(( done_count + lines ))
-                printf '  %6d subjects imported (this request: %d at %.0f/s)\n' "$done_count" \
-                    "$lines" "$(echo "$lines / $seconds" | bc -l)"
-            done
-        }
+        while read -r seconds; do
+            progress $(( N - done_count < PER ? N - done_count : PER )) "$seconds"
+        done
 else
-    done_count=0
     while [ "$done_count" -lt "$N" ]; do
         first=$(( done_count + 1 )); last=$(( done_count + PER ))
-        t0=$(date +%s.%N)
         # One request of lines first..last, streamed from the file (no copy on disk).
-        sed -n "${first},${last}p;${last}q" "$BUNDLES" |
-            curl -sS --fail-with-body -H "Authorization: Bearer $ADMIN" \
-                -H 'content-type: application/x-ndjson' -T - -X POST "$URL/v1/gallery/import" \
-                >"$WORK/answer-$N.json"
-        t1=$(date +%s.%N)
-        lines=$(( (last > N ? N : last) - done_count ))
-        done_count=$(( done_count + lines ))
-        printf '  %6d subjects imported (this request: %d at %.0f/s)\n' "$done_count" "$lines" \
-            "$(echo "$lines / ($t1 - $t0)" | bc -l)"
+        seconds=$(sed -n "${first},${last}p;${last}q" "$BUNDLES" | import_request)
+        progress $(( (last > N ? N : last) - done_count )) "$seconds"
     done
 fi
 IMPORT_S=$(echo "$(date +%s.%N) - $began" | bc)
