@@ -325,14 +325,7 @@ async fn erasure_leaves_no_model_or_scoring_entry_in_the_store_files() {
         &server.service,
         &bundles::payload("m1", bundles::model_07()),
     );
-    let imported = client()
-        .post(server.url("/v1/gallery/import"))
-        .bearer_auth(ADMIN_KEY)
-        .body(format!("{bundle}\n"))
-        .send()
-        .await
-        .expect("import");
-    assert_eq!(imported.status(), 200);
+    import_bundle(&server, &bundle).await;
     // The compact form (in `active_models` and the scoring mirror) and the model's JSON as
     // stored (deflated, in `models`): 64-byte runs of each.
     let entry = server.service.registry().get("m1").expect("registered");

@@ -292,3 +292,16 @@ pub async fn train(server: &Server, http: &reqwest::Client, subject: &str) -> se
         .to_string();
     wait_for_job(server, http, &location).await
 }
+
+/// Imports one signed bundle (a JSON line) through `POST /v1/gallery/import` as the admin;
+/// the import must succeed.
+pub async fn import_bundle(server: &Server, bundle: &serde_json::Value) {
+    let imported = client()
+        .post(server.url("/v1/gallery/import"))
+        .bearer_auth(ADMIN_KEY)
+        .body(format!("{bundle}\n"))
+        .send()
+        .await
+        .expect("import");
+    assert_eq!(imported.status(), 200);
+}

@@ -11,14 +11,7 @@ use support::*;
 
 async fn import(server: &Server, id: &str) {
     let bundle = bundles::signed(&server.service, &bundles::payload(id, bundles::model_07()));
-    let imported = client()
-        .post(server.url("/v1/gallery/import"))
-        .bearer_auth(ADMIN_KEY)
-        .body(format!("{bundle}\n"))
-        .send()
-        .await
-        .expect("import");
-    assert_eq!(imported.status(), 200);
+    import_bundle(server, &bundle).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
