@@ -20,8 +20,8 @@ pub(super) fn deflate(text: &[u8]) -> Vec<u8> {
     encoder.finish().unwrap_or_default()
 }
 
-/// [`deflate`] of each text, on a blocking thread: a batch of models is seconds of CPU, which
-/// must not hold up the async runtime.
+/// [`deflate`] of each text, on a blocking thread: an import batch of 256 models is about a
+/// quarter of a second of CPU, which must not hold up the async runtime.
 pub(super) async fn deflate_all(texts: Vec<Vec<u8>>) -> Result<Vec<Vec<u8>>, StoreError> {
     tokio::task::spawn_blocking(move || texts.iter().map(|text| deflate(text)).collect())
         .await
@@ -65,7 +65,8 @@ fn is_zlib_header(cmf: u8, flg: u8) -> bool {
     cmf & 0x0f == 8 && (u16::from(cmf) << 8 | u16::from(flg)) % 31 == 0
 }
 
-fn corrupt(message: String) -> StoreError {
+/// A stored value the store cannot read back.
+pub(super) fn corrupt(message: String) -> StoreError {
     StoreError::Database(sqlx::Error::Decode(message.into()))
 }
 

@@ -1,6 +1,6 @@
 //! Model versions: immutable, numbered per subject, one of them active.
 
-use super::deflated::{deflate_all, inflate_text};
+use super::deflated::{corrupt, deflate_all, inflate_text};
 use super::{Store, StoreError};
 use sqlx::Row;
 use sqlx::any::AnyRow;
@@ -70,7 +70,7 @@ fn from_row(row: &AnyRow) -> Result<ModelRow, StoreError> {
 async fn from_rows(rows: Vec<AnyRow>) -> Result<Vec<ModelRow>, StoreError> {
     tokio::task::spawn_blocking(move || rows.iter().map(from_row).collect())
         .await
-        .map_err(|e| StoreError::Database(sqlx::Error::Decode(e.into())))?
+        .map_err(|e| corrupt(format!("reading model rows was interrupted: {e}")))?
 }
 
 /// The model of a row with `model_json` and `model_deflated` (both `NULL` in a scoring entry
