@@ -1499,7 +1499,7 @@ components:
           - boolean
           - 'null'
           description: |-
-            Leave out the capture's frame-to-frame jitter of trunk, arms and head, for smooth
+            Leave out the capture's frame-to-frame jitter of the arms, for smooth
             animation curves (default false: the walk wobbles as the subject's captures do).
       additionalProperties: false
     GenerationMethod:

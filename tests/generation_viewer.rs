@@ -100,6 +100,18 @@ fn assert_viewer_bounds(subject: &str) {
         .map(|k| k.name.clone())
         .collect();
     assert!(failed.is_empty(), "subject {subject}: {failed:?}\n{c:#?}");
+    // No generated head faster than the subject's fastest real one: wobbling each spine and neck
+    // angle on its own shook the head at up to 1.4 times that.
+    for (joint, speed) in &c.joint_peak_m_s {
+        if joint == "head" {
+            assert!(
+                speed.max_within(1.0),
+                "subject {subject}: head at {:.2} m/s against {:.2} m/s real",
+                speed.generated.max,
+                speed.real.max
+            );
+        }
+    }
     // The cleanup leaves the root alone and adds no speed a viewer would see.
     let layout = MotionLayout::for_skeleton(&j.skeleton);
     let root: Vec<usize> = layout

@@ -230,16 +230,30 @@ fn hands_wobble_as_captured_and_smooth_leaves_only_that_out() {
     };
     let (captured, smooth) = (walk(false), walk(true));
     let layout = MotionLayout::for_skeleton(&t.skeleton);
-    // Legs and root are the same: the jitter is drawn for them too, at zero, so every other
-    // random step stays where it was, and a wobbling leg would skate its planted foot.
+    // Legs, spine, neck, head and root are the same: the jitter is drawn for them too, at zero,
+    // so every other random step stays where it was; a wobbling leg would skate its planted foot
+    // and a wobbling spine shake the head.
     let legs = Legs::find(&t.skeleton).unwrap();
-    let leg_bones: Vec<usize> = legs.both().iter().flat_map(Leg::bones).collect();
+    let trunk = [
+        "lowerback",
+        "upperback",
+        "thorax",
+        "lowerneck",
+        "upperneck",
+        "head",
+    ];
+    let still_bones: Vec<usize> = legs
+        .both()
+        .iter()
+        .flat_map(Leg::bones)
+        .chain(trunk.map(|bone| segment_bone(&t.skeleton, bone).unwrap()))
+        .collect();
     let still: Vec<usize> = layout
         .segments
         .iter()
         .filter(|s| match s.segment {
             Segment::Root => true,
-            Segment::Bone(b) => leg_bones.contains(&b),
+            Segment::Bone(b) => still_bones.contains(&b),
         })
         .flat_map(|s| s.offset..s.offset + s.dofs.len())
         .collect();
@@ -266,6 +280,55 @@ fn hands_wobble_as_captured_and_smooth_leaves_only_that_out() {
         assert!(
             smooth_step < 0.5 * real_step,
             "{bone} smooth: {smooth_step}° per frame against {real_step}° real"
+        );
+    }
+}
+
+/// Range of one channel over a walk, and its largest change from one frame to the next.
+fn sweep_and_largest_step(frames: &[Vec<f64>], channel: usize) -> (f64, f64) {
+    let values: Vec<f64> = frames.iter().map(|f| f[channel]).collect();
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let step = values
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
+    (hi - lo, step)
+}
+
+#[test]
+fn a_capture_glitch_does_not_twist_every_generated_thumb() {
+    // 39's right thumb twist flips by about 180° in one frame, and back later, in four of its
+    // seven walks (39_02, a training walk, among them) and sweeps 10-23° in the other three. Fitted
+    // into the mean cycle, the flips twisted every generated thumb through over 100° a cycle.
+    let model = common::train("39", &["01", "02", "03"], &TrainConfig::default());
+    let skeleton = common::skeleton("39");
+    let layout = MotionLayout::for_skeleton(&skeleton);
+    let thumb = segment_bone(&skeleton, "rthumb").unwrap();
+    let channel = layout.channel(Segment::Bone(thumb), Dof::Rz).unwrap();
+    let clean_real: Vec<f64> = ["01", "02", "03", "04", "05", "06", "07"]
+        .iter()
+        .map(|t| {
+            let motion = common::motion("39", t).1;
+            let frames: Vec<Vec<f64>> = motion.iter_frames().map(<[f64]>::to_vec).collect();
+            sweep_and_largest_step(&frames, channel)
+        })
+        .filter(|(_, step)| *step < 20.0)
+        .map(|(sweep, _)| sweep)
+        .collect();
+    assert_eq!(clean_real.len(), 3, "{clean_real:?}");
+    let widest = clean_real.iter().copied().fold(0.0, f64::max);
+    let input = model.generation_input(&skeleton).unwrap();
+    for seed in 0..3 {
+        let frames: Vec<Vec<f64>> =
+            generate(input, &GenerateOptions::new(4, seed, Method::Default))
+                .unwrap()
+                .collect();
+        let (ours, _) = sweep_and_largest_step(&frames, channel);
+        assert!(
+            ours <= widest,
+            "seed {seed}: rthumb rz sweeps {ours:.0}° against at most {widest:.0}° in the real \
+             walks without a flip"
         );
     }
 }

@@ -28,7 +28,7 @@ pub struct GenerateArgs {
     /// Generator: paper or default.
     #[arg(long, default_value = "default")]
     method: Method,
-    /// Leave out the capture's frame-to-frame jitter of trunk, arms and head (smooth curves for
+    /// Leave out the capture's frame-to-frame jitter of the arms (smooth curves for
     /// animation).
     #[arg(long)]
     smooth: bool,

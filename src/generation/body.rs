@@ -1,4 +1,4 @@
-//! The parts of a skeleton that generation and its metrics need by name: feet and legs.
+//! The parts of a skeleton that generation and its metrics need by name: feet, legs and trunk.
 
 use super::error::GenerationError;
 use crate::mocap::{Dof, MotionLayout, Segment, Skeleton};
@@ -31,6 +31,21 @@ impl Leg {
     pub fn bones(&self) -> [usize; 4] {
         [self.femur, self.tibia, self.foot, self.toes]
     }
+}
+
+/// Bone indices of the trunk: the head and every bone between it and the root (spine and neck),
+/// empty for a skeleton without a head.
+pub fn trunk_bones(skeleton: &Skeleton) -> Vec<usize> {
+    let mut bones = Vec::new();
+    let mut next = crate::mocap::segment_bone(skeleton, "head");
+    while let Some(bone) = next {
+        if bones.contains(&bone) {
+            break;
+        }
+        bones.push(bone);
+        next = skeleton.bones[bone].parent;
+    }
+    bones
 }
 
 /// Left and right legs of a CMU-style skeleton.

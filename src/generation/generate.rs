@@ -47,7 +47,7 @@ pub struct GenerateOptions {
     pub variety: f64,
     /// Run the footskate cleanup (default generator only). Default true.
     pub footskate_cleanup: bool,
-    /// Leave out the capture's frame-to-frame jitter of the trunk, arms and head (default
+    /// Leave out the capture's frame-to-frame jitter of the arms (default
     /// generator only): smooth curves for animation rather than walks that look captured.
     /// Default false.
     #[serde(default)]

@@ -11,6 +11,7 @@ mod error;
 mod floor;
 mod footskate;
 mod generate;
+mod glitches;
 mod jitter;
 mod joint_range;
 mod leg_ik;

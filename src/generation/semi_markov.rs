@@ -12,7 +12,7 @@
 //!    constant part of one training cycle's deviation) and a per-cycle deviation (a random
 //!    unit-length mixture of the shapes of the training cycles' deviations) blended smoothly
 //!    into the next cycle's (the last cycle blends into the first), plus the walk's own path of the
-//!    style's frame-to-frame jitter off the legs ([`super::jitter`]; none with `smooth`), then
+//!    style's frame-to-frame jitter on the arms alone ([`super::jitter`]; none with `smooth`), then
 //!    softly clamped into the subject's range ([`super::joint_range`]).
 //! 3. The root's height and tilt come from the cycle, with the same posture and mixture of the
 //!    training cycles' root deviations (so the body's bob, sway and speed vary with the limbs);
@@ -21,7 +21,7 @@
 //! 4. Stance phases are found from foot height, speed and the gait phase ([`super::plants`]) and
 //!    the stance feet held in place by leg IK, the root left alone ([`super::footskate`]).
 
-use super::body::{Leg, Legs};
+use super::body::{Leg, Legs, trunk_bones};
 use super::error::GenerationError;
 use super::footskate::{Footing, clean_footskate};
 use super::generate::{GenerateOptions, GeneratedWalk, GenerationInput};
@@ -100,18 +100,20 @@ fn posture(style: &GaitStyle, d: usize, variety: f64, rng: &mut ChaCha8Rng) -> V
     posture
 }
 
-/// The style's jitter with none on the legs: a planted foot's captured joints wobble together so
-/// that the foot stays put, and independent wobble of each would make the foot skate.
-fn off_the_legs(input: GenerationInput<'_>, jitter: &[Jitter]) -> Vec<Jitter> {
-    let Ok(legs) = Legs::find(input.skeleton) else {
-        return jitter.to_vec();
-    };
-    let leg_bones: Vec<usize> = legs.both().iter().flat_map(Leg::bones).collect();
+/// The style's jitter on the arms alone. A planted foot's captured joints wobble together so that
+/// the foot stays put, and independent wobble of each would make the foot skate. The spine and
+/// neck angles wobble together too, leaving the head steady: independent wobble of each adds up
+/// along the chain and shook generated heads faster than any of their subject's real walks.
+fn on_the_arms(input: GenerationInput<'_>, jitter: &[Jitter]) -> Vec<Jitter> {
+    let mut still = trunk_bones(input.skeleton);
+    if let Ok(legs) = Legs::find(input.skeleton) {
+        still.extend(legs.both().iter().flat_map(Leg::bones));
+    }
     jitter
         .iter()
         .zip(&input.layout.channels)
         .map(|(j, channel)| match input.skeleton.segment(&channel.bone) {
-            Some(Segment::Bone(bone)) if leg_bones.contains(&bone) => Jitter { sd_deg: 0.0, ..*j },
+            Some(Segment::Bone(bone)) if still.contains(&bone) => Jitter { sd_deg: 0.0, ..*j },
             _ => *j,
         })
         .collect()
@@ -197,9 +199,9 @@ pub fn generate(
     let posture = posture(style, d, options.variety, &mut rng);
     // Jitter blended into the walk's start over a quarter of a second.
     let seam = (style.frame_rate_hz / 4.0).round() as usize;
-    let still_legs = off_the_legs(input, &style.jitter);
+    let arm_jitter = on_the_arms(input, &style.jitter);
     let jitter_scale = if options.smooth { 0.0 } else { options.variety };
-    let mut jitter = JitterPath::new(&still_legs, total, seam, jitter_scale, &mut rng);
+    let mut jitter = JitterPath::new(&arm_jitter, total, seam, jitter_scale, &mut rng);
     let mut wobble = vec![0.0; style.jitter.len()];
     let deviation = |cycle: usize, p: f64| -> Vec<f64> {
         let mut out = vec![0.0; posture.len()];

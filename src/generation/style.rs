@@ -11,6 +11,7 @@ use super::body::Legs;
 use super::durations::DurationModel;
 use super::error::GenerationError;
 use super::floor::FloorTilt;
+use super::glitches::fit_without_glitches;
 use super::jitter::{Jitter, JitterEstimate};
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
@@ -273,9 +274,16 @@ impl GaitStyle {
             }
             cycle_base += anchor_phase[anchor_phase.len() - 1].ceil() as i64 + 1;
         }
-        let cycle = FourierSeries::fit(&aligned.phases, &aligned.rows, MEAN_HARMONICS).ok_or_else(
-            || GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into()),
-        )?;
+        let (cycle, _) = fit_without_glitches(
+            &aligned.phases,
+            &mut aligned.rows,
+            &aligned.cycle_of,
+            d,
+            MEAN_HARMONICS,
+        )
+        .ok_or_else(|| {
+            GenerationError::NotEnoughData("too few aligned frames to fit a cycle".into())
+        })?;
         let (cycle_deviations, root_deviations, jitter) = deviations(&aligned, &cycle, d);
         let angle_range = (0..d)
             .map(|c| {

@@ -70,7 +70,7 @@ struct GenerateBody {
     method: Option<GenerationMethod>,
     /// Output format (default `amc`; the `Accept` header may also choose).
     format: Option<Format>,
-    /// Leave out the capture's frame-to-frame jitter of trunk, arms and head, for smooth
+    /// Leave out the capture's frame-to-frame jitter of the arms, for smooth
     /// animation curves (default false: the walk wobbles as the subject's captures do).
     smooth: Option<bool>,
 }
