@@ -64,31 +64,69 @@ impl PartialEq for CompactModel {
 /// Shared feature layouts: models with equal layouts hold one copy, and bytes are parsed once.
 #[derive(Debug, Default)]
 pub struct Layouts {
-    by_json: Mutex<HashMap<Vec<u8>, Arc<FeatureLayout>>>,
+    known: Mutex<KnownLayouts>,
+}
+
+/// Layouts seen so far.
+#[derive(Debug, Default)]
+struct KnownLayouts {
+    /// Every layout, by its JSON.
+    by_json: HashMap<Vec<u8>, Arc<FeatureLayout>>,
+    /// The last [`RECENT_LAYOUTS`] layouts looked up, compared byte for byte before any hashing:
+    /// a gallery's models share one or two layouts, and hashing a layout's JSON (about 1.7 KB)
+    /// for every model was a tenth of the start-up's CPU.
+    recent: Vec<(Vec<u8>, Arc<FeatureLayout>)>,
+}
+
+/// Layouts [`KnownLayouts::recent`] keeps.
+const RECENT_LAYOUTS: usize = 4;
+
+impl KnownLayouts {
+    fn get(&mut self, json: &[u8]) -> Option<Arc<FeatureLayout>> {
+        if let Some((_, layout)) = self.recent.iter().find(|(bytes, _)| bytes == json) {
+            return Some(Arc::clone(layout));
+        }
+        let layout = Arc::clone(self.by_json.get(json)?);
+        self.remember(json, &layout);
+        Some(layout)
+    }
+
+    fn insert(&mut self, json: &[u8], layout: &Arc<FeatureLayout>) {
+        self.by_json.insert(json.to_vec(), Arc::clone(layout));
+        self.remember(json, layout);
+    }
+
+    fn remember(&mut self, json: &[u8], layout: &Arc<FeatureLayout>) {
+        if self.recent.len() == RECENT_LAYOUTS {
+            self.recent.remove(0);
+        }
+        self.recent.push((json.to_vec(), Arc::clone(layout)));
+    }
 }
 
 impl Layouts {
     /// The shared copy of `layout`.
     pub fn intern(&self, layout: &FeatureLayout) -> Arc<FeatureLayout> {
         let json = serde_json::to_vec(layout).unwrap_or_default();
-        let mut by_json = self.by_json.lock().unwrap_or_else(|e| e.into_inner());
-        Arc::clone(
-            by_json
-                .entry(json)
-                .or_insert_with(|| Arc::new(layout.clone())),
-        )
+        let mut known = self.known.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(shared) = known.get(&json) {
+            return shared;
+        }
+        let shared = Arc::new(layout.clone());
+        known.insert(&json, &shared);
+        shared
     }
 
     fn parse(&self, json: &[u8]) -> Result<Arc<FeatureLayout>, CompactError> {
-        let mut by_json = self.by_json.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(layout) = by_json.get(json) {
-            return Ok(Arc::clone(layout));
+        let mut known = self.known.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(shared) = known.get(json) {
+            return Ok(shared);
         }
         let layout: FeatureLayout =
             serde_json::from_slice(json).map_err(|e| CompactError(format!("layout: {e}")))?;
-        let layout = Arc::new(layout);
-        by_json.insert(json.to_vec(), Arc::clone(&layout));
-        Ok(layout)
+        let shared = Arc::new(layout);
+        known.insert(json, &shared);
+        Ok(shared)
     }
 }
 
@@ -474,5 +512,32 @@ impl CompactModel {
             cross_rig: None,
         };
         Ok((own, beside))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_layouts_share_one_copy_past_the_recent_ones() {
+        let layouts = Layouts::default();
+        let all: Vec<FeatureLayout> = (1..=2 * RECENT_LAYOUTS)
+            .map(FeatureLayout::columns)
+            .collect();
+        let first: Vec<Arc<FeatureLayout>> = all.iter().map(|l| layouts.intern(l)).collect();
+        for round in 0..2 {
+            for (layout, shared) in all.iter().zip(&first).rev() {
+                let json = serde_json::to_vec(layout).unwrap();
+                let again = if round == 0 {
+                    layouts.intern(layout)
+                } else {
+                    layouts.parse(&json).unwrap()
+                };
+                assert!(Arc::ptr_eq(&again, shared));
+                assert_eq!(*again, *layout);
+            }
+        }
+        assert!(!Arc::ptr_eq(&first[0], &first[1]));
     }
 }
