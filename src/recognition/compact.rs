@@ -74,7 +74,7 @@ struct KnownLayouts {
     by_json: HashMap<Vec<u8>, Arc<FeatureLayout>>,
     /// The last [`RECENT_LAYOUTS`] layouts looked up, compared byte for byte before any hashing:
     /// a gallery's models share one or two layouts, and hashing a layout's JSON (about 1.7 KB)
-    /// for every model was a tenth of the start-up's CPU.
+    /// for every model took 8% of the CPU of a 100,000-subject start.
     recent: Vec<(Vec<u8>, Arc<FeatureLayout>)>,
 }
 
