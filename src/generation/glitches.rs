@@ -70,7 +70,7 @@ pub fn fit_without_glitches(
 }
 
 /// `(start, end)` of each run of equal ids.
-fn contiguous_runs(ids: &[i64]) -> Vec<(usize, usize)> {
+pub fn contiguous_runs(ids: &[i64]) -> Vec<(usize, usize)> {
     let mut runs = Vec::new();
     let mut start = 0;
     for t in 1..=ids.len() {

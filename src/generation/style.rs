@@ -11,7 +11,7 @@ use super::body::Legs;
 use super::durations::DurationModel;
 use super::error::GenerationError;
 use super::floor::FloorTilt;
-use super::glitches::fit_without_glitches;
+use super::glitches::{contiguous_runs, fit_without_glitches};
 use super::jitter::{Jitter, JitterEstimate};
 use super::metrics::quantile;
 use super::phase::{FourierSeries, monotone_phase};
@@ -435,13 +435,7 @@ fn deviations(
     let (mut joints, mut root) = (Vec::new(), Vec::new());
     let mut jitter = JitterEstimate::new(d);
     let width = d + ROOT_VARIED;
-    let mut start = 0;
-    while start < aligned.rows.len() {
-        let id = aligned.cycle_of[start];
-        let mut end = start;
-        while end < aligned.rows.len() && aligned.cycle_of[end] == id {
-            end += 1;
-        }
+    for (start, end) in contiguous_runs(&aligned.cycle_of) {
         let phases = &aligned.phases[start..end];
         let covered = phases.iter().copied().fold(f64::INFINITY, f64::min) < 0.05
             && phases.iter().copied().fold(0.0, f64::max) > 0.95;
@@ -473,7 +467,6 @@ fn deviations(
                 joints.push(series);
             }
         }
-        start = end;
     }
     (joints, root, jitter.finish())
 }
