@@ -69,8 +69,9 @@ fn split_cycle(frames: usize, shares: &[f64]) -> Vec<usize> {
 
 /// The constant part of one random training cycle's deviation (joint angles, then the varied
 /// root channels) times `variety`, each channel kept inside the second-lowest to second-highest
-/// such constant of all cycles, so one cycle's capture glitch (39 has a thumb that flips by over
-/// 100° in a few cycles) does not become a whole walk's posture.
+/// such constant of all cycles, so one cycle's odd offset does not become a whole walk's posture
+/// (the flips [`super::glitches`] removes are the worst of them; this also holds the root
+/// channels and the offsets below its bound).
 fn posture(style: &GaitStyle, d: usize, variety: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
     let n = style.cycle_deviations.len();
     let mut posture = vec![0.0; d + ROOT_VARIED];
