@@ -22,7 +22,7 @@ fn model() -> Arc<SubjectModel> {
 
 fn entry(model: &Arc<SubjectModel>, index: usize, version: i64) -> RegisteredModel {
     RegisteredModel {
-        subject_id: format!("s{index:07}"),
+        subject_id: format!("s{index:07}").into(),
         version,
         pipeline: "test".into(),
         scoring: Scoring::Exact(Arc::clone(model)),
@@ -85,7 +85,7 @@ fn readers_see_whole_sorted_snapshots_while_writers_change_them() {
                 let mut seen = 0;
                 while !stop.load(Ordering::Relaxed) {
                     let snapshot = registry.snapshot();
-                    let ids: Vec<&str> = snapshot.iter().map(|m| m.subject_id.as_str()).collect();
+                    let ids: Vec<&str> = snapshot.iter().map(|m| &*m.subject_id).collect();
                     assert_eq!(ids.len(), snapshot.len(), "length and contents agree");
                     assert!(ids.windows(2).all(|w| w[0] < w[1]), "sorted, no repeats");
                     // Writers only add subjects after the first 5000 (and drop some of those).

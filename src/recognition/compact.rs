@@ -30,11 +30,13 @@ const MAGIC_V1: &[u8; 4] = b"GKC1";
 #[derive(Debug, Clone)]
 pub struct CompactModel {
     layout: Arc<FeatureLayout>,
-    states: usize,
-    dims: usize,
+    /// At most [`MAX_COMPACT_STATES`]; the counts are kept small because a gallery holds a
+    /// million of these headers.
+    states: u8,
+    dims: u32,
     reference: f64,
-    /// The model's Z-norm statistics (mean, sd), when it has them.
-    cohort: Option<(f64, f64)>,
+    /// The model's Z-norm statistics (mean, sd); NaN without them.
+    cohort: [f64; 2],
     /// `means (states × dims) | half_precisions (states × dims) | constants (states) |
     /// start (states) | transitions (states × states, row = from) | frozen_at (dims)`: one
     /// allocation, read front to back. `frozen_at` is, per channel, the raw value a channel
@@ -55,7 +57,7 @@ impl PartialEq for CompactModel {
             && self.states == other.states
             && self.dims == other.dims
             && self.reference == other.reference
-            && self.cohort == other.cohort
+            && self.cohort.map(f64::to_bits) == other.cohort.map(f64::to_bits)
             && bits(&self.slab) == bits(&other.slab)
             && self.cross_rig == other.cross_rig
     }
@@ -212,10 +214,13 @@ impl CompactModel {
         }));
         Some(CompactModel {
             layout,
-            states,
-            dims,
+            states: u8::try_from(states).ok()?,
+            dims: u32::try_from(dims).ok()?,
             reference: model.calibration.reference,
-            cohort: model.cohort.as_ref().map(|c| (c.mean, c.sd)),
+            cohort: model
+                .cohort
+                .as_ref()
+                .map_or([f64::NAN; 2], |c| [c.mean, c.sd]),
             slab: slab.into_boxed_slice(),
             cross_rig: None,
         })
@@ -232,12 +237,12 @@ impl CompactModel {
 
     /// Hidden states.
     pub fn states(&self) -> usize {
-        self.states
+        usize::from(self.states)
     }
 
     /// Feature channels.
     pub fn dims(&self) -> usize {
-        self.dims
+        self.dims as usize
     }
 
     /// The calibration reference of the normalised score.
@@ -252,42 +257,42 @@ impl CompactModel {
 
     /// The model's Z-norm statistics, when it has them.
     pub fn cohort_stats(&self) -> Option<CohortStats> {
-        self.cohort
-            .map(|(mean, sd)| CohortStats { mean, sd, walks: 2 })
+        let [mean, sd] = self.cohort;
+        (!sd.is_nan()).then_some(CohortStats { mean, sd, walks: 2 })
     }
 
     /// Per-state means on the raw scale (`states × dims`, state-major).
     pub(super) fn means(&self) -> &[f32] {
-        &self.slab[..self.states * self.dims]
+        &self.slab[..self.states() * self.dims()]
     }
 
     /// Per-state `h_kd = w_d / (2 s_d² v_kd)`.
     pub(super) fn half_precisions(&self) -> &[f32] {
-        &self.slab[self.states * self.dims..2 * self.states * self.dims]
+        &self.slab[self.states() * self.dims()..2 * self.states() * self.dims()]
     }
 
     /// Per-state constants (log normaliser, weights and log-Jacobian folded in).
     pub(super) fn constants(&self) -> &[f32] {
-        let at = 2 * self.states * self.dims;
-        &self.slab[at..at + self.states]
+        let at = 2 * self.states() * self.dims();
+        &self.slab[at..at + self.states()]
     }
 
     /// Start probabilities.
     pub(super) fn start(&self) -> &[f32] {
-        let at = 2 * self.states * self.dims + self.states;
-        &self.slab[at..at + self.states]
+        let at = 2 * self.states() * self.dims() + self.states();
+        &self.slab[at..at + self.states()]
     }
 
     /// Transition probabilities, row = from.
     pub(super) fn transitions(&self) -> &[f32] {
-        let at = 2 * self.states * self.dims + 2 * self.states;
-        &self.slab[at..at + self.states * self.states]
+        let at = 2 * self.states() * self.dims() + 2 * self.states();
+        &self.slab[at..at + self.states() * self.states()]
     }
 
     /// Per channel, where the channel is scored when frozen in the probe (NaN: at the probe's
     /// value); empty for bytes written before.
     fn frozen_at(&self) -> &[f32] {
-        &self.slab[Self::slab_len(self.states, self.dims)..]
+        &self.slab[Self::slab_len(self.states(), self.dims())..]
     }
 
     /// The per-state constants with the probe's frozen channels (channel, value) scored where
@@ -296,7 +301,7 @@ impl CompactModel {
     /// emission kernels, which sum every channel at the probe's value, agree with the thawed probe.
     pub(super) fn constants_thawed(&self, frozen: &[(usize, f32)]) -> [f32; MAX_COMPACT_STATES] {
         let mut out = [0.0f32; MAX_COMPACT_STATES];
-        out[..self.states].copy_from_slice(self.constants());
+        out[..self.states()].copy_from_slice(self.constants());
         let (means, halves) = (self.means(), self.half_precisions());
         for &(d, x) in frozen {
             let Some(&at) = self.frozen_at().get(d) else {
@@ -305,10 +310,10 @@ impl CompactModel {
             if at.is_nan() {
                 continue;
             }
-            for (k, constant) in out[..self.states].iter_mut().enumerate() {
+            for (k, constant) in out[..self.states()].iter_mut().enumerate() {
                 let (m, h) = (
-                    f64::from(means[k * self.dims + d]),
-                    f64::from(halves[k * self.dims + d]),
+                    f64::from(means[k * self.dims() + d]),
+                    f64::from(halves[k * self.dims() + d]),
                 );
                 let shift = h * ((f64::from(x) - m).powi(2) - (f64::from(at) - m).powi(2));
                 *constant = (f64::from(*constant) + shift) as f32;
@@ -347,20 +352,22 @@ impl CompactModel {
         let layout = serde_json::to_vec(&*self.layout).unwrap_or_default();
         let mut out = Vec::with_capacity(24 + layout.len() + self.slab.len() * 4);
         out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&(self.states as u32).to_le_bytes());
-        out.extend_from_slice(&(self.dims as u32).to_le_bytes());
+        out.extend_from_slice(&u32::from(self.states).to_le_bytes());
+        out.extend_from_slice(&self.dims.to_le_bytes());
         out.extend_from_slice(&self.reference.to_le_bytes());
-        let (mean, sd) = self.cohort.unwrap_or((f64::NAN, f64::NAN));
+        let [mean, sd] = self.cohort;
         out.extend_from_slice(&mean.to_le_bytes());
         out.extend_from_slice(&sd.to_le_bytes());
         out.extend_from_slice(&(layout.len() as u32).to_le_bytes());
         out.extend_from_slice(&layout);
-        let (own, frozen_at) = self.slab.split_at(Self::slab_len(self.states, self.dims));
+        let (own, frozen_at) = self
+            .slab
+            .split_at(Self::slab_len(self.states(), self.dims()));
         let unknown;
-        let frozen_at = if frozen_at.len() == self.dims {
+        let frozen_at = if frozen_at.len() == self.dims() {
             frozen_at
         } else {
-            unknown = vec![f32::NAN; self.dims];
+            unknown = vec![f32::NAN; self.dims()];
             &unknown
         };
         for value in own.iter().chain(frozen_at) {
@@ -504,10 +511,10 @@ impl CompactModel {
         }
         let own = CompactModel {
             layout,
-            states,
-            dims,
+            states: states as u8,
+            dims: dims as u32,
             reference,
-            cohort,
+            cohort: cohort.map_or([f64::NAN; 2], |(mean, sd)| [mean, sd]),
             slab,
             cross_rig: None,
         };

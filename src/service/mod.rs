@@ -12,6 +12,7 @@ mod config;
 mod error;
 mod first_start;
 mod generation;
+mod heap;
 mod idempotency;
 mod keys;
 mod limits;

@@ -1,6 +1,7 @@
 //! The service's models: the registry loaded at start-up from the stored compact forms, models
 //! registered as they are trained, imported or activated, and full models fetched when needed.
 
+use super::registry::Pipelines;
 use super::{RegisteredModel, Scoring, Service, ServiceError};
 use crate::model::SubjectModel;
 use crate::recognition::{CompactModel, Layouts};
@@ -13,13 +14,16 @@ const LOAD_BATCH: usize = 2048;
 /// A compact form to store for an existing model version: subject, version, bytes.
 type Backfill = (String, i64, Vec<u8>);
 
-/// Registry entries decoded from one batch of rows, and the compact forms to store.
-type Decoded = (Vec<RegisteredModel>, Vec<Backfill>);
+/// Registry entries decoded from one batch of rows, and the compact forms to store. Each entry
+/// is put in its `Arc` where it is decoded: collecting a million entries by value first and
+/// moving them into their `Arc`s after left the vector's 100 MB freed below the entries, where
+/// the allocator could not give it back.
+type Decoded = (Vec<Arc<RegisteredModel>>, Vec<Backfill>);
 
 /// Adds a decoded batch to the registry entries and the compact forms to store.
 fn absorb(
     done: Result<Decoded, tokio::task::JoinError>,
-    models: &mut Vec<RegisteredModel>,
+    models: &mut Vec<Arc<RegisteredModel>>,
     backfill: &mut Vec<Backfill>,
 ) -> Result<(), ServiceError> {
     let (entries, more) =
@@ -30,12 +34,10 @@ fn absorb(
 }
 
 /// Registry entries from stored rows, and the compact forms to store for rows that had none.
-fn registry_entries(
-    rows: Vec<ScoringRow>,
-    layouts: &Layouts,
-) -> (Vec<RegisteredModel>, Vec<Backfill>) {
+fn registry_entries(rows: Vec<ScoringRow>, layouts: &Layouts) -> Decoded {
     let mut entries = Vec::with_capacity(rows.len());
     let mut backfill = Vec::new();
+    let mut pipelines = Pipelines::default();
     // Decoded together, so that the forms every probe screens lie side by side in memory.
     let mut decoded = CompactModel::from_bytes_batch(
         rows.iter().filter_map(|row| row.compact.as_deref()),
@@ -48,12 +50,12 @@ fn registry_entries(
                 continue;
             };
             match decoded {
-                Ok(compact) => entries.push(RegisteredModel {
-                    subject_id: row.subject_id,
+                Ok(compact) => entries.push(Arc::new(RegisteredModel {
+                    subject_id: row.subject_id.into(),
                     version: row.version,
-                    pipeline: row.pipeline,
+                    pipeline: pipelines.share(row.pipeline),
                     scoring: Scoring::Compact(compact),
-                }),
+                })),
                 Err(error) => tracing::error!(
                     version = row.version, %error,
                     "stored compact model cannot be read; the subject is not in the registry"
@@ -79,9 +81,13 @@ fn registry_entries(
                     layouts,
                 );
                 if let Scoring::Compact(compact) = &entry.scoring {
-                    backfill.push((entry.subject_id.clone(), entry.version, compact.to_bytes()));
+                    backfill.push((
+                        entry.subject_id.to_string(),
+                        entry.version,
+                        compact.to_bytes(),
+                    ));
                 }
-                entries.push(entry);
+                entries.push(Arc::new(entry));
             }
             Err(error) => tracing::error!(
                 version = row.version, %error,
@@ -126,9 +132,11 @@ impl Service {
                 .await?;
         }
         let read_s = started.elapsed().as_secs_f64();
-        self.registry
-            .replace(models.into_iter().map(Arc::new).collect());
+        self.registry.replace(models);
         self.set_in_step_with(generation);
+        // What the rows left freed between the entries they became: 12 MB of resident memory at
+        // 100,000 subjects.
+        super::heap::release_free_memory();
         tracing::info!(
             models = self.registry.len(),
             read_and_decode_seconds = read_s,

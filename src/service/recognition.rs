@@ -245,7 +245,7 @@ impl Service {
             candidates,
             quality: identification.quality,
             gallery_size: gallery.len(),
-            pipeline: gallery.first().map(|m| m.pipeline.clone()),
+            pipeline: gallery.first().map(|m| m.pipeline.to_string()),
         })
     }
 
@@ -325,7 +325,7 @@ impl Service {
             },
             threshold: verification.threshold,
             quality: verification.quality,
-            pipeline: registered.pipeline.clone(),
+            pipeline: registered.pipeline.to_string(),
         })
     }
 }

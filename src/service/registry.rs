@@ -22,11 +22,11 @@ pub enum Scoring {
 #[derive(Debug)]
 pub struct RegisteredModel {
     /// Subject id.
-    pub subject_id: String,
+    pub subject_id: Box<str>,
     /// Active version.
     pub version: i64,
-    /// Pipeline identifier.
-    pub pipeline: String,
+    /// Pipeline identifier, one copy shared by the entries of a pipeline.
+    pub pipeline: Arc<str>,
     /// How it scores.
     pub scoring: Scoring,
 }
@@ -51,6 +51,7 @@ impl RegisteredModel {
     /// The entries of many full models, their own compact forms built first and the cross-rig
     /// forms after, so that the forms every probe screens lie side by side in memory.
     pub fn from_models(models: Vec<ActiveModel>, layouts: &Layouts) -> Vec<RegisteredModel> {
+        let mut pipelines = Pipelines::default();
         let mut compact: Vec<Option<CompactModel>> = models
             .iter()
             .map(|(_, _, _, model)| CompactModel::from_model(model, layouts.intern(&model.layout)))
@@ -65,9 +66,9 @@ impl RegisteredModel {
             .zip(compact)
             .map(
                 |((subject_id, version, pipeline, model), compact)| RegisteredModel {
-                    subject_id,
+                    subject_id: subject_id.into(),
                     version,
-                    pipeline,
+                    pipeline: pipelines.share(pipeline),
                     scoring: match compact {
                         Some(compact) => Scoring::Compact(compact),
                         None => Scoring::Exact(model),
@@ -75,6 +76,23 @@ impl RegisteredModel {
                 },
             )
             .collect()
+    }
+}
+
+/// One copy of each pipeline identifier for the entries built together (a gallery has one or two
+/// pipelines, and a million entries each holding its own copy took 32 bytes an entry).
+#[derive(Debug, Default)]
+pub(super) struct Pipelines {
+    last: Option<Arc<str>>,
+}
+
+impl Pipelines {
+    /// The shared copy of `pipeline`: the last one handed out when equal, else a new one.
+    pub(super) fn share(&mut self, pipeline: String) -> Arc<str> {
+        match &self.last {
+            Some(last) if **last == *pipeline => Arc::clone(last),
+            _ => Arc::clone(self.last.insert(pipeline.into())),
+        }
     }
 }
 
@@ -171,5 +189,29 @@ impl Registry {
             next,
         );
         metrics::gauge!("gaitkeeper_registry_models").set(len as f64);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entries_built_together_share_one_copy_of_each_pipeline_in_a_row() {
+        let mut pipelines = Pipelines::default();
+        let first = pipelines.share("angles+segments".into());
+        let again = pipelines.share("angles+segments".into());
+        let other = pipelines.share("angles".into());
+        let back = pipelines.share("angles+segments".into());
+        assert!(Arc::ptr_eq(&first, &again));
+        assert_eq!((&*other, &*back), ("angles", "angles+segments"));
+        assert!(!Arc::ptr_eq(&first, &back));
+    }
+
+    #[test]
+    fn a_compact_entry_header_stays_small() {
+        // A million of them are resident: each 8 bytes here is 8 MB there.
+        assert!(std::mem::size_of::<CompactModel>() <= 64);
+        assert!(std::mem::size_of::<RegisteredModel>() <= 104);
     }
 }

@@ -92,9 +92,9 @@ impl Service {
                     .and_then(|b| CompactModel::from_bytes(b, self.registry().layouts()).ok());
                 if let Some(compact) = compact {
                     self.registry().upsert(RegisteredModel {
-                        subject_id: row.subject_id,
+                        subject_id: row.subject_id.into(),
                         version: row.version,
-                        pipeline: row.pipeline,
+                        pipeline: row.pipeline.into(),
                         scoring: Scoring::Compact(compact),
                     });
                 } else {
@@ -144,12 +144,12 @@ impl Service {
         let snapshot = self.registry().snapshot();
         let mut stale: Vec<String> = snapshot
             .iter()
-            .filter(|m| stored.get(&m.subject_id) != Some(&m.version))
-            .map(|m| m.subject_id.clone())
+            .filter(|m| stored.get(&*m.subject_id) != Some(&m.version))
+            .map(|m| m.subject_id.to_string())
             .collect();
         let cached: HashMap<&str, i64> = snapshot
             .iter()
-            .map(|m| (m.subject_id.as_str(), m.version))
+            .map(|m| (&*m.subject_id, m.version))
             .collect();
         stale.extend(
             stored
