@@ -275,7 +275,7 @@ impl Store {
     /// compact form, or the JSON where there is none. Reads the scoring entries in storage order
     /// (not sorted), and a model row only for an entry without a compact form. On a SQLite file
     /// the entries come from the scoring mirror, checked (and rebuilt when it is not in step)
-    /// and read ahead in one sequential pass first; elsewhere from `active_models`.
+    /// and read ahead in one sequential pass beside the scan; elsewhere from `active_models`.
     pub fn active_scoring(
         &self,
     ) -> impl futures_util::Stream<Item = Result<ScoringRow, StoreError>> + '_ {
@@ -314,16 +314,21 @@ impl Store {
                 "the scoring mirror was not in step with the database: rebuilt"
             ),
         }
+        // Beside the scan, not before it: reading runs ahead of decoding (which takes longer), so
+        // the scan finds its pages in the page cache and a cold start waits for the slower of
+        // the two instead of both.
         let started = std::time::Instant::now();
-        match super::scoring_mirror::read_ahead(&mirror).await {
-            Ok(bytes) => tracing::info!(
-                bytes,
-                seconds = started.elapsed().as_secs_f64(),
-                "scoring mirror read ahead"
-            ),
-            // Only a speed-up: the scan reads what it needs anyway.
-            Err(error) => tracing::warn!(%error, "cannot read the scoring mirror ahead"),
-        }
+        tokio::spawn(async move {
+            match super::scoring_mirror::read_ahead(&mirror).await {
+                Ok(bytes) => tracing::info!(
+                    bytes,
+                    seconds = started.elapsed().as_secs_f64(),
+                    "scoring mirror read ahead"
+                ),
+                // Only a speed-up: the scan reads what it needs anyway.
+                Err(error) => tracing::warn!(%error, "cannot read the scoring mirror ahead"),
+            }
+        });
         Ok(ScoringSource::Mirror)
     }
 
