@@ -15,9 +15,7 @@ const LOAD_BATCH: usize = 2048;
 type Backfill = (String, i64, Vec<u8>);
 
 /// Registry entries decoded from one batch of rows, and the compact forms to store. Each entry
-/// is put in its `Arc` where it is decoded: collecting a million entries by value first and
-/// moving them into their `Arc`s after left the vector's 100 MB freed below the entries, where
-/// the allocator could not give it back.
+/// goes into its `Arc` where it is decoded, so the load never holds every entry twice.
 type Decoded = (Vec<Arc<RegisteredModel>>, Vec<Backfill>);
 
 /// Adds a decoded batch to the registry entries and the compact forms to store.

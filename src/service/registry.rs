@@ -79,8 +79,8 @@ impl RegisteredModel {
     }
 }
 
-/// One copy of each pipeline identifier for the entries built together (a gallery has one or two
-/// pipelines, and a million entries each holding its own copy took 32 bytes an entry).
+/// One copy of each pipeline identifier for the entries built together: a gallery has one or two
+/// pipelines, and each entry's own copy was a heap allocation.
 #[derive(Debug, Default)]
 pub(super) struct Pipelines {
     last: Option<Arc<str>>,
