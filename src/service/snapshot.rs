@@ -217,11 +217,13 @@ impl<T: Keyed> Snapshot<T> {
             .map(|chunk| Node::Leaf(chunk.to_vec()))
             .collect();
         while level.len() > 1 {
-            let mut children: Vec<Child<T>> = level.into_iter().map(Node::child).collect();
-            level = Vec::with_capacity(children.len() / BUILD_NODE + 1);
-            while !children.is_empty() {
-                let rest = children.split_off(children.len().min(BUILD_NODE));
-                level.push(Node::Branch(std::mem::replace(&mut children, rest)));
+            let count = level.len();
+            let mut children = level.into_iter().map(Node::child).peekable();
+            level = Vec::with_capacity(count / BUILD_NODE + 1);
+            // Each branch collects its own children: splitting them off one vector left every
+            // branch holding that vector's capacity (68 MiB resident at a million subjects).
+            while children.peek().is_some() {
+                level.push(Node::Branch(children.by_ref().take(BUILD_NODE).collect()));
             }
         }
         Snapshot {
@@ -391,6 +393,11 @@ mod tests {
                 node.len()
             );
             assert!(is_root || node.len() > 0);
+            let capacity = match node {
+                Node::Leaf(entries) => entries.capacity(),
+                Node::Branch(children) => children.capacity(),
+            };
+            assert!(capacity <= 2 * MAX_NODE, "node holding room for {capacity}");
             match node {
                 Node::Leaf(_) => leaves.push(depth),
                 Node::Branch(children) => {
