@@ -19,13 +19,10 @@ PORT=${GK_PORT:-18392}
 URL=http://127.0.0.1:$PORT
 OUT=$(mktemp -d /tmp/gk-identify-XXXXXX)
 KEY=$("$BIN" keys create --data "$DATA" --scope identify --name gallery-identify 2>/dev/null | grep -o 'gk_[A-Za-z0-9_]*' | head -1)
-GAITKEEPER_LOG=warn "$BIN" serve --bind 127.0.0.1:$PORT --data "$DATA" --rate-per-s 0 >"$OUT/server.log" 2>&1 &
-PID=$!
+. "$ROOT/scripts/serve_gallery.sh"
+PID=
 trap 'kill $PID 2>/dev/null || true; wait $PID 2>/dev/null || true' EXIT
-until curl -sf "$URL/health/ready" >/dev/null 2>&1; do
-    kill -0 $PID 2>/dev/null || { echo "server died"; cat "$OUT/server.log"; exit 1; }
-    sleep 0.05
-done
+serve_gallery
 PROBE=(-F "asf=@$ROOT/data/cmu/subjects/39/39.asf" -F "amc=@$ROOT/data/cmu/subjects/39/39_04.amc.gz")
 
 # $2 requests, one after another; each one's total time in ms, one per line, into file $1.

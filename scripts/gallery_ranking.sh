@@ -24,13 +24,10 @@ mkdir "$OUT/models"
 ASF=$ROOT/data/cmu/subjects/39/39.asf
 AMC=$ROOT/data/cmu/subjects/39/39_04.amc.gz
 KEY=$("$BIN" keys create --data "$DATA" --scope identify,read --name gallery-ranking 2>/dev/null | grep -o 'gk_[A-Za-z0-9_]*' | head -1)
-GAITKEEPER_LOG=warn "$BIN" serve --bind 127.0.0.1:$PORT --data "$DATA" --rate-per-s 0 >"$OUT/server.log" 2>&1 &
-PID=$!
+. "$ROOT/scripts/serve_gallery.sh"
+PID=
 trap 'kill $PID 2>/dev/null || true; wait $PID 2>/dev/null || true; rm -rf "$OUT"' EXIT
-until curl -sf "$URL/health/ready" >/dev/null 2>&1; do
-    kill -0 $PID 2>/dev/null || { echo "server died"; cat "$OUT/server.log"; exit 1; }
-    sleep 0.05
-done
+serve_gallery
 MODELS=$(curl -s "$URL/health/ready" | python3 -c 'import json, sys; print(json.load(sys.stdin)["registry_models"])')
 
 curl -sS --fail-with-body -H "Authorization: Bearer $KEY" -F "asf=@$ASF" -F "amc=@$AMC" \
