@@ -10,7 +10,7 @@
 //! alone, and the glitch cycles' values are replaced by it.
 
 use super::metrics::quantile;
-use super::phase::{FourierSeries, basis};
+use super::phase::FourierSeries;
 
 /// How many times the channel's median RMS distance a glitch is at least.
 pub const GLITCH_RATIO: f64 = 4.0;
@@ -57,12 +57,7 @@ pub fn fit_without_glitches(
         for &cycle in &bad {
             let (start, end) = cycles[cycle];
             for t in start..end {
-                let b = basis(phases[t], harmonics);
-                rows[t][c] = series.coefficients[c]
-                    .iter()
-                    .zip(&b)
-                    .map(|(x, y)| x * y)
-                    .sum();
+                rows[t][c] = series.eval_channel(c, phases[t]);
             }
         }
     }

@@ -68,6 +68,10 @@ pub fn basis(phase: f64, harmonics: usize) -> Vec<f64> {
     b
 }
 
+fn dot(coefficients: &[f64], basis: &[f64]) -> f64 {
+    coefficients.iter().zip(basis).map(|(x, y)| x * y).sum()
+}
+
 /// Periodic functions of phase (period 1), one per channel.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FourierSeries {
@@ -121,10 +125,14 @@ impl FourierSeries {
     /// Values of every channel at `phase`.
     pub fn eval(&self, phase: f64) -> Vec<f64> {
         let b = basis(phase, self.harmonics);
+        self.coefficients.iter().map(|c| dot(c, &b)).collect()
+    }
+
+    /// Value of `channel` at `phase` (0 for a channel it does not have).
+    pub fn eval_channel(&self, channel: usize, phase: f64) -> f64 {
         self.coefficients
-            .iter()
-            .map(|c| c.iter().zip(&b).map(|(x, y)| x * y).sum())
-            .collect()
+            .get(channel)
+            .map_or(0.0, |c| dot(c, &basis(phase, self.harmonics)))
     }
 
     /// The constant term (mean over a cycle) of `channel`.
